@@ -1,0 +1,54 @@
+//! Typed identifiers.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Identifies an object of the scene (a box, the platform, a wall) by the name the scenario gives it.
+///
+/// Names, not numbers, because language models refer to objects by name ("red_box") and the name is what
+/// appears in prompts, recordings and error messages.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct ObjectId(String);
+
+impl ObjectId {
+    /// Makes an id from a name.
+    pub fn new(name: impl Into<String>) -> Self {
+        Self(name.into())
+    }
+
+    /// The name.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for ObjectId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl From<&str> for ObjectId {
+    fn from(s: &str) -> Self {
+        Self::new(s)
+    }
+}
+
+impl From<String> for ObjectId {
+    fn from(s: String) -> Self {
+        Self(s)
+    }
+}
+
+/// Identifies a node of a primitive tree. Unique within one tree for its whole life (never reused after
+/// pruning), so that an id an LLM saw in a prompt still means the same node when its answer comes back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct NodeId(pub u32);
+
+impl fmt::Display for NodeId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "n{}", self.0)
+    }
+}

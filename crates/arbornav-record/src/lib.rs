@@ -1,0 +1,1 @@
+//! arbornav-record (in progress)

@@ -1,0 +1,1 @@
+//! arbornav-sim (in progress)

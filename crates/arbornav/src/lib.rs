@@ -1,0 +1,2 @@
+//! arbornav facade (in progress)
+pub use arbornav_core as core;
