@@ -24,13 +24,22 @@ pub struct Message {
 
 impl Message {
     pub fn system(content: impl Into<String>) -> Self {
-        Self { role: Role::System, content: content.into() }
+        Self {
+            role: Role::System,
+            content: content.into(),
+        }
     }
     pub fn user(content: impl Into<String>) -> Self {
-        Self { role: Role::User, content: content.into() }
+        Self {
+            role: Role::User,
+            content: content.into(),
+        }
     }
     pub fn assistant(content: impl Into<String>) -> Self {
-        Self { role: Role::Assistant, content: content.into() }
+        Self {
+            role: Role::Assistant,
+            content: content.into(),
+        }
     }
 }
 
@@ -59,10 +68,20 @@ pub struct ChatRequest {
 
 impl ChatRequest {
     pub fn new(messages: Vec<Message>) -> Self {
-        Self { messages, schema: None, temperature: None, seed: None, max_tokens: None, label: None }
+        Self {
+            messages,
+            schema: None,
+            temperature: None,
+            seed: None,
+            max_tokens: None,
+            label: None,
+        }
     }
     pub fn with_schema(mut self, name: impl Into<String>, schema: serde_json::Value) -> Self {
-        self.schema = Some(JsonSchema { name: name.into(), schema });
+        self.schema = Some(JsonSchema {
+            name: name.into(),
+            schema,
+        });
         self
     }
     pub fn with_temperature(mut self, t: f32) -> Self {
