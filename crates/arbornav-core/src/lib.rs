@@ -4,6 +4,10 @@
 //! skills (walk to a target, push an object to a target, climb onto an object) and their targets,
 //! observations, skill outcomes, and the [`Environment`] trait that a planner drives.
 //!
+//! It also holds the one implementation of the skill-feasibility rules of the perfect-controller world
+//! ([`SceneModel`]: check and apply primitives on ground truth or on beliefs) and a shortest-plan search
+//! over them ([`shortest_plans`]).
+//!
 //! This crate depends on nothing heavy (serde and thiserror), so that a robot stack can embed the planner
 //! without a physics engine or an async runtime.
 //!
@@ -25,15 +29,22 @@
 //! ```
 
 mod env;
+mod feasibility;
 mod geometry;
+mod grid;
 mod ids;
 mod object;
 mod observation;
 mod outcome;
 mod primitive;
+mod search;
 mod task;
 
 pub use env::{BodySnapshot, Environment, WorldSnapshot};
+pub use feasibility::{
+    BESIDE_MARGIN_M, CLIMB_DURATION_S, Effect, Infeasible, ModelObject, PUSH_ATTEMPT_S, PUSH_GAP_M,
+    SceneModel, WALK_CELL_M,
+};
 pub use geometry::{
     Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, point_in_polygon,
 };
@@ -42,4 +53,5 @@ pub use object::{Movability, ObjectKind, PerceivedObject, colour_rgb};
 pub use observation::{Observation, RobotState};
 pub use outcome::{FailureReason, SkillOutcome};
 pub use primitive::{Primitive, PrimitiveError, SkillKind, TARGET_GRID_M, Target};
+pub use search::{Plan, SearchLimits, SearchResult, candidate_primitives, shortest_plans};
 pub use task::{RobotSpec, TaskSpec};
