@@ -1,0 +1,309 @@
+//! The facts block: the one JSON object each prompt carries, and from which the offline backend answers.
+//!
+//! Everything a role needs and nothing more, compactly: numbers rounded to centimetres, vectors as arrays,
+//! defaults omitted. The same types parse the block back (the offline backend does), so the block is the
+//! whole contract between the planner and a model: a backend that answers from it alone cannot cheat.
+
+use arbornav_core::{
+    FailureReason, Movability, NodeId, ObjectId, ObjectKind, Observation, PerceivedObject, Primitive, Rect,
+    RobotSpec, RobotState, TaskSpec, Vec2, Vec3,
+};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Rounds to centimetres (and `-0` to `0`), so that prompts are short and stable.
+pub(crate) fn cm(v: f64) -> f64 {
+    let r = (v * 100.0).round() / 100.0;
+    if r == 0.0 { 0.0 } else { r }
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// The robot: where it is and the limits that matter for planning.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotFacts {
+    /// Footprint centre x, y and the height of the surface it stands on, metres.
+    pub at_m: [f64; 3],
+    /// The object it stands on, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub on: Option<ObjectId>,
+    /// Length, width, height, metres.
+    pub size_m: [f64; 3],
+    pub max_climb_m: f64,
+    /// How far the robot may stand from an object's footprint to climb it, metres.
+    pub reach_m: f64,
+    pub walk_m_s: f64,
+    pub push_m_s: f64,
+}
+
+/// One perceived object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectFacts {
+    pub id: ObjectId,
+    pub kind: ObjectKind,
+    pub colour: String,
+    /// Estimated extents x, y, z, metres.
+    pub size_m: [f64; 3],
+    /// Estimated footprint centre x, y and base height z, metres.
+    pub at_m: [f64; 3],
+    pub movable: Movability,
+    /// One standard deviation of the size estimate, metres (omitted when below 1 cm).
+    #[serde(default, skip_serializing_if = "is_small")]
+    pub sigma_m: f64,
+}
+
+fn is_small(v: &f64) -> bool {
+    *v < 0.005
+}
+
+/// The scene as the robot believes it: what every role shares.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneFacts {
+    /// The object whose top is the goal.
+    pub goal: ObjectId,
+    /// The feasible area, a polygon of x, y vertices, metres.
+    pub area_m: Vec<[f64; 2]>,
+    /// World bounds: min x, min y, max x, max y, metres.
+    pub bounds_m: [f64; 4],
+    pub robot: RobotFacts,
+    /// Every object seen so far, sorted by id.
+    pub objects: Vec<ObjectFacts>,
+}
+
+impl SceneFacts {
+    /// The facts of an observation. `learned` overrides perceived movability where the episode has learned
+    /// it by pushing (a failed push says immovable, a successful one movable).
+    pub fn new(task: &TaskSpec, obs: &Observation, learned: &BTreeMap<ObjectId, Movability>) -> Self {
+        let r = &task.robot;
+        let p = obs.robot.position_m;
+        Self {
+            goal: task.goal_object.clone(),
+            area_m: task.area.iter().map(|v| [cm(v.x), cm(v.y)]).collect(),
+            bounds_m: [cm(task.bounds.min.x), cm(task.bounds.min.y), cm(task.bounds.max.x), cm(task.bounds.max.y)],
+            robot: RobotFacts {
+                at_m: [cm(p.x), cm(p.y), cm(p.z)],
+                on: obs.robot.standing_on.clone(),
+                size_m: [cm(r.length_m), cm(r.width_m), cm(r.height_m)],
+                max_climb_m: cm(r.max_climb_m),
+                reach_m: cm(r.reach_m),
+                walk_m_s: cm(r.walk_speed_m_s),
+                push_m_s: cm(r.push_speed_m_s),
+            },
+            objects: {
+                let mut objects: Vec<ObjectFacts> = obs
+                    .objects
+                    .iter()
+                    .map(|o| ObjectFacts {
+                        id: o.id.clone(),
+                        kind: o.kind,
+                        colour: o.colour.clone(),
+                        size_m: [cm(o.size_m.x), cm(o.size_m.y), cm(o.size_m.z)],
+                        at_m: [cm(o.position_m.x), cm(o.position_m.y), cm(o.position_m.z)],
+                        movable: match (o.movable, learned.get(&o.id)) {
+                            (Movability::Unknown, Some(m)) => *m,
+                            (m, _) => m,
+                        },
+                        sigma_m: cm(o.size_sigma_m),
+                    })
+                    .collect();
+                objects.sort_by(|a, b| a.id.cmp(&b.id));
+                objects
+            },
+        }
+    }
+
+    pub fn object(&self, id: &ObjectId) -> Option<&ObjectFacts> {
+        self.objects.iter().find(|o| &o.id == id)
+    }
+
+    pub fn area(&self) -> Vec<Vec2> {
+        self.area_m.iter().map(|[x, y]| Vec2::new(*x, *y)).collect()
+    }
+
+    /// The task these facts describe, rebuilt (for a belief model). Fields the facts do not carry get the
+    /// defaults of [`RobotSpec`]; they do not matter for planning.
+    pub fn to_task(&self, max_primitives: u32) -> TaskSpec {
+        let [l, w, h] = self.robot.size_m;
+        let [x0, y0, x1, y1] = self.bounds_m;
+        TaskSpec {
+            name: String::new(),
+            instruction: String::new(),
+            goal_object: self.goal.clone(),
+            bounds: Rect { min: Vec2::new(x0, y0), max: Vec2::new(x1, y1) },
+            area: self.area(),
+            robot: RobotSpec {
+                length_m: l,
+                width_m: w,
+                height_m: h,
+                max_climb_m: self.robot.max_climb_m,
+                reach_m: self.robot.reach_m,
+                walk_speed_m_s: self.robot.walk_m_s,
+                push_speed_m_s: self.robot.push_m_s,
+                ..RobotSpec::default()
+            },
+            max_primitives,
+        }
+    }
+
+    /// The observation these facts describe, rebuilt (for a belief model): every object visible, estimates
+    /// taken at face value.
+    pub fn to_observation(&self) -> Observation {
+        let [x, y, z] = self.robot.at_m;
+        Observation {
+            step: 0,
+            time_s: 0.0,
+            robot: RobotState { position_m: Vec3::new(x, y, z), yaw_rad: 0.0, standing_on: self.robot.on.clone() },
+            objects: self
+                .objects
+                .iter()
+                .map(|o| PerceivedObject {
+                    id: o.id.clone(),
+                    kind: o.kind,
+                    colour: o.colour.clone(),
+                    size_m: Vec3::new(o.size_m[0], o.size_m[1], o.size_m[2]),
+                    position_m: Vec3::new(o.at_m[0], o.at_m[1], o.at_m[2]),
+                    size_sigma_m: o.sigma_m,
+                    movable: o.movable,
+                    visible: true,
+                    last_seen_step: 0,
+                })
+                .collect(),
+            new_objects: Vec::new(),
+            revised_objects: Vec::new(),
+        }
+    }
+}
+
+/// A primitive that failed, and why.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FailedFact {
+    pub p: Primitive,
+    pub why: FailureReason,
+    /// Whether it failed from the robot's current state (so repeating it now would fail again).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub here: bool,
+}
+
+/// One tree node as a prompt shows it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NodeFact {
+    pub id: NodeId,
+    pub parent: NodeId,
+    pub p: Primitive,
+}
+
+/// The proposer's facts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProposerFacts {
+    pub instruction: String,
+    /// How many alternative plans to propose.
+    pub k: u32,
+    /// Most primitives a plan may have (what is left of the episode's budget).
+    pub max_steps: u32,
+    /// The skill library: name → parameters and limits.
+    pub skills: BTreeMap<String, String>,
+    #[serde(flatten)]
+    pub scene: SceneFacts,
+    /// Primitives that failed so far this episode.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub failed: Vec<FailedFact>,
+    /// The advisor's suggestion, when this is a replan it asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<String>,
+}
+
+/// The evaluator's facts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvaluatorFacts {
+    #[serde(flatten)]
+    pub scene: SceneFacts,
+    /// The node the robot is at.
+    pub current: NodeId,
+    /// The nodes to rate and their pending ancestors below `current`, sorted by id.
+    pub nodes: Vec<NodeFact>,
+    /// The ids to rate.
+    pub rate: Vec<NodeId>,
+}
+
+/// What the last executed primitive did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LastStep {
+    pub p: Primitive,
+    /// `None` on success.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed: Option<FailureReason>,
+    pub detail: String,
+}
+
+/// The advisor's facts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdvisorFacts {
+    #[serde(flatten)]
+    pub scene: SceneFacts,
+    pub last: LastStep,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub new_objects: Vec<ObjectId>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub revised: Vec<ObjectId>,
+    /// The rest of the current plan, in order.
+    pub plan: Vec<Primitive>,
+    /// Primitives the episode may still execute.
+    pub steps_left: u32,
+}
+
+/// The arborist's facts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArboristFacts {
+    #[serde(flatten)]
+    pub scene: SceneFacts,
+    pub last: LastStep,
+    /// The advisor's suggestion.
+    pub suggestion: String,
+    pub current: NodeId,
+    /// Every pending node below `current`, sorted by id.
+    pub nodes: Vec<NodeFact>,
+    /// The selected skeleton before the edit.
+    pub skeleton: Vec<NodeId>,
+    /// Most branches to add.
+    pub k: u32,
+    pub max_steps: u32,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub failed: Vec<FailedFact>,
+}
+
+/// The skill library as the proposer sees it, with the robot's limits filled in.
+pub(crate) fn skill_library(robot: &RobotSpec, skills: &[arbornav_core::SkillKind]) -> BTreeMap<String, String> {
+    use arbornav_core::SkillKind;
+    skills
+        .iter()
+        .map(|s| {
+            let text = match s {
+                SkillKind::WalkTo => "target; collision-free walk on the robot's current level".to_owned(),
+                SkillKind::PushTo => "object,target; a movable box on the robot's level, robot on the ground; \
+                                      the box's path and final spot must be free; robot ends behind the box"
+                    .to_owned(),
+                SkillKind::ClimbOnto => format!(
+                    "object; robot within {:.2} m of it, top 0 to {:.2} m above the robot's level, top at least \
+                     {:.2} m wide; never walls",
+                    robot.reach_m, robot.max_climb_m, robot.width_m
+                ),
+            };
+            (s.as_str().to_owned(), text)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounding_is_to_centimetres_without_negative_zero() {
+        assert_eq!(cm(1.234_9), 1.23);
+        assert_eq!(cm(-0.001), 0.0);
+        assert!(cm(-0.001).is_sign_positive());
+        assert_eq!(cm(0.1 + 0.2), 0.3);
+    }
+}

@@ -1,0 +1,375 @@
+//! The offline planning backend: a symbolic stand-in for a language model.
+//!
+//! [`OfflineModel`] implements [`ChatModel`], so the planner cannot tell it from a remote model. It reads the
+//! JSON facts block of each prompt (and nothing else: it never sees a simulator or ground truth), rebuilds a
+//! belief [`SceneModel`] from it (untried boxes assumed movable, estimated sizes at face value), and answers
+//! each role with real JSON text whose tokens are counted with the GPT-4o tokenizer, so cost accounting is
+//! the same as for a remote model.
+//!
+//! * **proposer**: the shortest plans of [`shortest_plans`] on the belief; the best one first, then K − 1
+//!   sampled (seeded by the request's `seed`) among the near-best, so the K proposals differ but the first
+//!   guess is always the obvious one. When no plan reaches the goal on the belief, it explores: walk beside
+//!   the goal, pushing one box out of the way first if needed, to see more.
+//! * **evaluator**: r(n) = progress − difficulty (push 0.25, climb 0.1, walk 0.05, plus 0.01 per second the
+//!   primitive takes in the belief model; a climb earns 0.3 × its rise / goal height), and executable =
+//!   [`SceneModel::check`] in the belief state the node's ancestors leave.
+//! * **advisor**: the three cognitions as rules: a failed step → failure, replan; a new object → replan if a
+//!   plan using it is shorter than the rest of the current plan (or the current plan no longer works);
+//!   revised objects → revaluation, replan if the rest of the plan became infeasible on the belief.
+//! * **arborist**: prunes every pending node that is infeasible on the belief state its path leaves (an
+//!   immovable box prunes every push of it), and adds the new best plans from the current node.
+//!
+//! It is not a language model: it does not read the instruction's words, and it plans only with the
+//! candidate primitives of [`shortest_plans`]. It exists so that the whole system runs offline and
+//! deterministically, and as a strong, cheap baseline for the planner's machinery.
+
+use crate::facts::{AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts};
+use crate::roles::LlmRole;
+use arbornav_core::{
+    FailureReason, ObjectId, Plan, Primitive, SceneModel, SearchLimits, Side, SkillKind, Target,
+    candidate_primitives, shortest_plans,
+};
+use arbornav_llm::{
+    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, Usage, UsageSource, count_chat_tokens,
+    count_tokens,
+};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
+
+/// The model id the offline backend reports.
+pub const OFFLINE_MODEL_ID: &str = "arbornav-offline";
+
+/// The offline planning backend. See the [module docs](self) for what it does and does not do.
+#[derive(Clone, Debug)]
+pub struct OfflineModel {
+    token_model: String,
+    limits: SearchLimits,
+    count_schema_tokens: bool,
+}
+
+impl Default for OfflineModel {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl OfflineModel {
+    /// Counts tokens as GPT-4o (o200k_base) would, schema included, and searches plans of up to 10
+    /// primitives with one primitive of slack for alternatives.
+    pub fn new() -> Self {
+        Self {
+            token_model: arbornav_llm::DEFAULT_PRICING_MODEL.to_owned(),
+            limits: SearchLimits { max_len: 10, max_plans: 8, max_expansions: 3_000, slack_len: 1 },
+            count_schema_tokens: true,
+        }
+    }
+
+    /// Counts tokens with the tokenizer of `model` instead.
+    pub fn with_token_model(mut self, model: impl Into<String>) -> Self {
+        self.token_model = model.into();
+        self
+    }
+
+    /// Replaces the search limits (plan length is further capped by each prompt's `max_steps`).
+    pub fn with_search_limits(mut self, limits: SearchLimits) -> Self {
+        self.limits = limits;
+        self
+    }
+
+    /// Whether the answer schema's tokens count as prompt tokens (they do with OpenAI's structured output,
+    /// which puts the schema into the prompt). On by default.
+    pub fn with_schema_tokens(mut self, on: bool) -> Self {
+        self.count_schema_tokens = on;
+        self
+    }
+
+    /// Answers one request: the JSON answer for the role named by the request's schema.
+    pub fn answer(&self, request: &ChatRequest) -> Result<Value, LlmError> {
+        let name = request.schema.as_ref().map(|s| s.name.as_str()).unwrap_or_default();
+        let role = LlmRole::from_name(name).ok_or_else(|| {
+            LlmError::Other(format!("offline backend: unknown role {name:?} (schema name must be a planner role)"))
+        })?;
+        let facts = request
+            .messages
+            .iter()
+            .find(|m| m.role == Role::User)
+            .map(|m| m.content.as_str())
+            .ok_or_else(|| LlmError::Other("offline backend: the request has no user message".into()))?;
+        let bad = |e: serde_json::Error| LlmError::Other(format!("offline backend: cannot read the {role} facts: {e}"));
+        let mut rng = ChaCha8Rng::seed_from_u64(request.seed.unwrap_or(0));
+        Ok(match role {
+            LlmRole::Proposer => self.propose(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
+            LlmRole::Evaluator => evaluate(&serde_json::from_str(facts).map_err(bad)?),
+            LlmRole::Advisor => self.advise(&serde_json::from_str(facts).map_err(bad)?),
+            LlmRole::Arborist => self.edit(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
+        })
+    }
+
+    fn belief(scene: &SceneFacts, max_steps: u32) -> SceneModel {
+        SceneModel::from_observation(&scene.to_task(max_steps), &scene.to_observation())
+    }
+
+    fn limits(&self, max_steps: u32) -> SearchLimits {
+        SearchLimits { max_len: self.limits.max_len.min(max_steps as usize), ..self.limits.clone() }
+    }
+
+    /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
+    fn plans(&self, belief: &SceneModel, goal: &ObjectId, max_steps: u32, failed: &[FailedFact]) -> Vec<Plan> {
+        let banned: BTreeSet<String> = failed.iter().filter(|f| f.here).map(|f| f.p.key()).collect();
+        let allowed = |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !banned.contains(&f.key()));
+        let found: Vec<Plan> =
+            shortest_plans(belief, goal, &self.limits(max_steps)).plans.into_iter().filter(allowed).collect();
+        if !found.is_empty() {
+            return found;
+        }
+        explore(belief, goal).into_iter().filter(|p| allowed(p) && p.len() <= max_steps as usize).collect()
+    }
+
+    fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
+        let belief = Self::belief(&f.scene, f.max_steps);
+        let plans = self.plans(&belief, &f.scene.goal, f.max_steps, &f.failed);
+        let chosen = pick(&plans, f.k as usize, rng);
+        json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
+    }
+
+    fn advise(&self, f: &AdvisorFacts) -> Value {
+        let answer = |cognition: &str, replan: bool, suggestion: String| {
+            json!({"cognition": cognition, "replan": replan, "suggestion": suggestion})
+        };
+        if let Some(why) = f.last.failed {
+            let suggestion = match (&f.last.p, why) {
+                (Primitive::PushTo { object, .. }, FailureReason::Immovable) => {
+                    format!("{object} is immovable: prune every branch that pushes it and plan with other boxes")
+                }
+                (p, why) => format!("{p} failed ({why}): prune the branches that need it and plan around it"),
+            };
+            return answer("failure", true, suggestion);
+        }
+        let belief = Self::belief(&f.scene, f.steps_left);
+        let (plan_works, plan_reaches) = run_plan(&belief, &f.plan, &f.scene.goal);
+        if !f.new_objects.is_empty() {
+            let names = join_ids(&f.new_objects);
+            let best = self.plans(&belief, &f.scene.goal, f.steps_left, &[]).into_iter().next();
+            let uses_new = |p: &Plan| p.primitives.iter().any(|s| s.objects().iter().any(|o| f.new_objects.contains(o)));
+            return match best {
+                Some(b) if uses_new(&b) && (b.len() < f.plan.len() || !(plan_works && plan_reaches)) => answer(
+                    "new_object",
+                    true,
+                    format!("{names} is new: a plan using it takes {} steps instead of {}; add it", b.len(), f.plan.len()),
+                ),
+                _ if !plan_works => answer(
+                    "new_object",
+                    true,
+                    format!("{names} is new and the rest of the plan no longer works: replan"),
+                ),
+                _ => answer("new_object", false, format!("{names} is new but does not shorten the plan")),
+            };
+        }
+        if !f.revised.is_empty() {
+            let names = join_ids(&f.revised);
+            return if plan_works {
+                answer("revaluation", false, format!("{names} revised; the plan still works"))
+            } else {
+                answer(
+                    "revaluation",
+                    true,
+                    format!("{names} revised: the rest of the plan is no longer feasible; prune it and replan"),
+                )
+            };
+        }
+        if !plan_works || (!plan_reaches && !f.plan.is_empty()) {
+            return answer("revaluation", true, "the rest of the plan does not reach the goal: replan".into());
+        }
+        answer("none", false, "continue".into())
+    }
+
+    fn edit(&self, f: &ArboristFacts, rng: &mut ChaCha8Rng) -> Value {
+        let belief = Self::belief(&f.scene, f.max_steps);
+        // Belief state after each node (ids grow with depth, so parents come first); None = infeasible.
+        let mut states: BTreeMap<u32, Option<SceneModel>> = BTreeMap::new();
+        let mut paths: BTreeMap<u32, Vec<String>> = BTreeMap::new();
+        let mut prune = Vec::new();
+        let mut nodes = f.nodes.clone();
+        nodes.sort_by_key(|n| n.id);
+        for n in &nodes {
+            let parent_state = if n.parent == f.current {
+                Some(Some(belief.clone()))
+            } else {
+                states.get(&n.parent.0).cloned()
+            };
+            let mut path = paths.get(&n.parent.0).cloned().unwrap_or_default();
+            path.push(n.p.key());
+            paths.insert(n.id.0, path);
+            match parent_state {
+                // The parent is pruned (or unknown): the node goes with it.
+                Some(None) | None => {
+                    states.insert(n.id.0, None);
+                }
+                Some(Some(mut m)) => {
+                    if m.apply(&n.p).is_ok() {
+                        states.insert(n.id.0, Some(m));
+                    } else {
+                        prune.push(n.id.0);
+                        states.insert(n.id.0, None);
+                    }
+                }
+            }
+        }
+        let existing: BTreeSet<String> = paths
+            .iter()
+            .filter(|(id, _)| states.get(id).is_some_and(Option::is_some))
+            .map(|(_, p)| p.join(" ; "))
+            .collect();
+        let plans: Vec<Plan> = self
+            .plans(&belief, &f.scene.goal, f.max_steps, &f.failed)
+            .into_iter()
+            .filter(|p| !existing.contains(&p.key()))
+            .collect();
+        let add: Vec<Value> = pick(&plans, f.k as usize, rng)
+            .iter()
+            .map(|p| json!({"parent": f.current, "steps": p.primitives}))
+            .collect();
+        json!({"prune": prune, "add": add})
+    }
+}
+
+fn join_ids(ids: &[ObjectId]) -> String {
+    ids.iter().map(ObjectId::as_str).collect::<Vec<_>>().join(", ")
+}
+
+/// Whether `plan` runs on the belief, and whether it ends on the goal.
+fn run_plan(belief: &SceneModel, plan: &[Primitive], goal: &ObjectId) -> (bool, bool) {
+    let mut m = belief.clone();
+    for p in plan {
+        if m.apply(p).is_err() {
+            return (false, false);
+        }
+    }
+    (true, m.goal_reached(goal))
+}
+
+/// The best plan first, then up to k − 1 others drawn among the near-best (at most one primitive longer,
+/// at most 1.5 × the best's time + 10 s), favouring better-ranked ones.
+fn pick<'a>(plans: &'a [Plan], k: usize, rng: &mut ChaCha8Rng) -> Vec<&'a Plan> {
+    let Some((best, rest)) = plans.split_first() else { return Vec::new() };
+    let mut near: Vec<&Plan> =
+        rest.iter().filter(|p| p.len() <= best.len() + 1 && p.cost_s <= best.cost_s * 1.5 + 10.0).collect();
+    let mut out = vec![best];
+    while out.len() < k && !near.is_empty() {
+        let weights: Vec<f64> = (0..near.len()).map(|i| 1.0 / (i as f64 + 1.0)).collect();
+        let total: f64 = weights.iter().sum();
+        let mut x = rng.random::<f64>() * total;
+        let mut chosen = near.len() - 1;
+        for (i, w) in weights.iter().enumerate() {
+            if x < *w {
+                chosen = i;
+                break;
+            }
+            x -= w;
+        }
+        out.push(near.remove(chosen));
+    }
+    out
+}
+
+/// Plans that do not reach the goal but get the robot next to it, to see more: walk beside the goal, or
+/// push one box out of the way and then walk beside the goal. Sorted by (length, time, key).
+fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
+    let walks: Vec<Primitive> = Side::ALL.iter().map(|s| Primitive::walk_to(Target::beside(goal.clone(), *s))).collect();
+    let mut out: Vec<Plan> = walks
+        .iter()
+        .filter_map(|w| belief.check(w).ok().map(|e| Plan { primitives: vec![w.clone()], cost_s: e.duration_s }))
+        .collect();
+    if out.is_empty() && belief.robot.standing_on.is_none() {
+        for push in candidate_primitives(belief).into_iter().filter(|p| p.skill() == SkillKind::PushTo) {
+            let mut m = belief.clone();
+            let Ok(e) = m.apply(&push) else { continue };
+            for w in &walks {
+                if let Ok(e2) = m.check(w) {
+                    out.push(Plan { primitives: vec![push.clone(), w.clone()], cost_s: e.duration_s + e2.duration_s });
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.len().cmp(&b.len()).then(a.cost_s.total_cmp(&b.cost_s)).then_with(|| a.key().cmp(&b.key())));
+    out
+}
+
+fn difficulty(skill: SkillKind) -> f64 {
+    match skill {
+        SkillKind::WalkTo => 0.05,
+        SkillKind::ClimbOnto => 0.1,
+        SkillKind::PushTo => 0.25,
+    }
+}
+
+/// Ratings from the belief: executability by [`SceneModel::check`] in the state the ancestors leave.
+fn evaluate(f: &EvaluatorFacts) -> Value {
+    let belief = OfflineModel::belief(&f.scene, 10);
+    let goal_top = belief.object(&f.scene.goal).map_or(0.4, |g| g.top_m()).max(1e-3);
+    let mut nodes = f.nodes.clone();
+    nodes.sort_by_key(|n| n.id);
+    let rate: BTreeSet<u32> = f.rate.iter().map(|id| id.0).collect();
+    let mut states: BTreeMap<u32, Option<SceneModel>> = BTreeMap::new();
+    let mut out = Vec::new();
+    for n in &nodes {
+        let parent = if n.parent == f.current { Some(belief.clone()) } else { states.get(&n.parent.0).cloned().flatten() };
+        let (state, rating) = match parent {
+            None => (None, (-1.0, false)),
+            Some(mut m) => {
+                let z0 = m.robot.position_m.z;
+                match m.apply(&n.p) {
+                    Ok(e) => {
+                        let rise = (m.robot.position_m.z - z0).max(0.0);
+                        let progress = 0.3 * rise / goal_top;
+                        let r = progress - difficulty(n.p.skill()) - 0.01 * e.duration_s.max(0.0);
+                        (Some(m), (crate::facts::cm(r.clamp(-1.0, 1.0)), true))
+                    }
+                    Err(_) => (None, (-1.0, false)),
+                }
+            }
+        };
+        states.insert(n.id.0, state);
+        if rate.contains(&n.id.0) {
+            out.push(json!({"id": n.id, "r": rating.0, "executable": rating.1}));
+        }
+    }
+    json!({"nodes": out})
+}
+
+#[async_trait::async_trait]
+impl ChatModel for OfflineModel {
+    async fn complete(&self, request: &ChatRequest) -> Result<ChatResponse, LlmError> {
+        let started = Instant::now();
+        let json = self.answer(request)?;
+        let text = serde_json::to_string(&json).map_err(|e| LlmError::Other(format!("offline backend: {e}")))?;
+        let mut prompt_tokens = count_chat_tokens(&self.token_model, &request.messages);
+        if self.count_schema_tokens
+            && let Some(schema) = &request.schema
+        {
+            let schema_text = serde_json::to_string(&schema.schema).unwrap_or_default();
+            prompt_tokens = prompt_tokens.saturating_add(count_tokens(&self.token_model, &schema_text));
+        }
+        let usage = Usage {
+            prompt_tokens,
+            cached_prompt_tokens: 0,
+            completion_tokens: count_tokens(&self.token_model, &text),
+            source: UsageSource::Counted,
+        };
+        Ok(ChatResponse {
+            text,
+            json: Some(json),
+            usage,
+            model: OFFLINE_MODEL_ID.to_owned(),
+            latency: started.elapsed(),
+            attempts: 1,
+        })
+    }
+
+    fn info(&self) -> BackendInfo {
+        BackendInfo { backend: "offline".into(), model: OFFLINE_MODEL_ID.into(), endpoint: None }
+    }
+}
