@@ -334,7 +334,10 @@ fn round_key(v: f64) -> i64 {
 /// mode answers walks from a precomputed distance field and memoises the re-approach walks of L pushes.
 pub(crate) struct Evaluator<'m, 'g, 'c> {
     model: &'m SceneModel,
-    occ: Occupancy<'g>,
+    grid: &'g AreaGrid,
+    /// The current configuration's free cells, built on first need.
+    occ: Option<Occupancy<'g>>,
+    /// Search mode: walks from the robot are answered from one distance field, built on first need.
     field: Option<Field>,
     memo: Option<&'c mut WalkMemo>,
 }
@@ -351,7 +354,8 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
     pub(crate) fn exact(model: &'m SceneModel, grid: &'g AreaGrid) -> Self {
         Self {
             model,
-            occ: Occupancy::new(grid, model.inflated_obstacles(None)),
+            grid,
+            occ: None,
             field: None,
             memo: None,
         }
@@ -362,18 +366,19 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         grid: &'g AreaGrid,
         memo: &'c mut WalkMemo,
     ) -> Self {
-        let occ = Occupancy::new(grid, model.inflated_obstacles(None));
-        let field = model
-            .robot
-            .standing_on
-            .is_none()
-            .then(|| occ.field(model.robot.position_m.xy()));
         Self {
             model,
-            occ,
-            field,
+            grid,
+            occ: None,
+            field: None,
             memo: Some(memo),
         }
+    }
+
+    fn occ(&mut self) -> &Occupancy<'g> {
+        let (model, grid) = (self.model, self.grid);
+        self.occ
+            .get_or_insert_with(|| Occupancy::new(grid, model.inflated_obstacles(None)))
     }
 
     pub(crate) fn evaluate(&mut self, p: &Primitive) -> Result<Effect, Infeasible> {
@@ -385,11 +390,17 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
     }
 
     /// Walking cost from the robot to a free point of the current configuration, with the path if exact.
-    fn robot_walk(&self, goal: Vec2) -> Option<(f64, Vec<Vec2>)> {
-        let start = self.model.robot.position_m.xy();
-        match &self.field {
-            Some(f) => self.occ.field_distance(f, goal).map(|d| (d, Vec::new())),
-            None => self.occ.path(start, goal),
+    fn robot_walk(&mut self, goal: Vec2) -> Option<(f64, Vec<Vec2>)> {
+        let (model, grid) = (self.model, self.grid);
+        let start = model.robot.position_m.xy();
+        let occ = self
+            .occ
+            .get_or_insert_with(|| Occupancy::new(grid, model.inflated_obstacles(None)));
+        if self.memo.is_some() {
+            let field = self.field.get_or_insert_with(|| occ.field(start));
+            occ.field_distance(field, goal).map(|d| (d, Vec::new()))
+        } else {
+            occ.path(start, goal)
         }
     }
 
@@ -428,13 +439,13 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                 robot_path: vec![start, goal],
             });
         }
-        if !self.occ.grid().disc_in_area(goal) {
+        if !self.grid.disc_in_area(goal) {
             return fail(
                 FailureReason::OutsideArea,
                 format!("the robot does not fit inside the area at {}", fmt_pt(goal)),
             );
         }
-        if let Some(k) = self.occ.containing(goal) {
+        if let Some(k) = self.occ().containing(goal) {
             let id = m
                 .objects
                 .get(k)
@@ -630,7 +641,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         };
         let r = m.robot_spec.clearance_radius_m();
         let size = b.footprint.size();
-        let grid = self.occ.grid();
+        let grid = self.grid;
         struct Leg {
             box_at: Vec2,
             approach: Vec2,
@@ -801,7 +812,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         {
             return hit.map(|d| (d, Vec::new()));
         }
-        let occ = Occupancy::new(self.occ.grid(), m.inflated_obstacles(Some((bi, moved))));
+        let occ = Occupancy::new(self.grid, m.inflated_obstacles(Some((bi, moved))));
         let result = if occ.point_free(to) {
             occ.path(from, to)
         } else {
@@ -981,6 +992,29 @@ impl SceneModel {
         Ok(effect)
     }
 
+    /// Where the robot may end after pushing box `bi` to `to`: behind it for the straight push and for the
+    /// two L-shaped ones (empty for no motion). A cheap prediction for the search's pruning.
+    pub(crate) fn push_end_candidates(&self, bi: usize, to: Vec2) -> Vec<Vec2> {
+        let Some(b) = self.objects.get(bi) else {
+            return Vec::new();
+        };
+        let r = self.robot_spec.clearance_radius_m();
+        let d = to - b.center();
+        let mut ends = Vec::with_capacity(3);
+        if d.length() < MIN_PUSH_M {
+            return ends;
+        }
+        if let Some(u) = d.normalized() {
+            ends.push(to - u * approach_distance(b, u, r));
+        }
+        if d.x.abs() > MIN_PUSH_M && d.y.abs() > MIN_PUSH_M {
+            for u in [Vec2::new(0.0, d.y.signum()), Vec2::new(d.x.signum(), 0.0)] {
+                ends.push(to - u * approach_distance(b, u, r));
+            }
+        }
+        ends
+    }
+
     /// Puts an effect computed on this model into it.
     pub(crate) fn apply_effect(&mut self, e: &Effect) {
         self.robot = e.robot.clone();
@@ -1025,58 +1059,47 @@ impl SceneModel {
                 format!("no object `{object}` is known"),
             );
         };
-        if o.kind == ObjectKind::Wall {
-            return fail(
-                FailureReason::InvalidTarget,
-                format!("{object} is a wall: walls cannot be climbed"),
-            );
-        }
-        if self.robot.standing_on.as_ref() == Some(object) {
-            return fail(
-                FailureReason::InvalidTarget,
-                format!("the robot already stands on {object}"),
-            );
-        }
         let level = self.robot.position_m.z;
+        let here = self.robot.position_m.xy();
+        let spec = &self.robot_spec;
+        let already_on = self.robot.standing_on.as_ref() == Some(object);
         let rise = o.top_m() - level;
-        if rise <= LEVEL_TOL_M {
-            return fail(
-                FailureReason::WrongLevel,
-                format!(
+        if let Some(reason) = climb_rule(
+            spec,
+            o.kind,
+            &o.footprint,
+            o.top_m(),
+            here,
+            level,
+            already_on,
+        ) {
+            let s = o.footprint.size();
+            let detail = match reason {
+                FailureReason::InvalidTarget if already_on => {
+                    format!("the robot already stands on {object}")
+                }
+                FailureReason::InvalidTarget => {
+                    format!("{object} is a wall: walls cannot be climbed")
+                }
+                FailureReason::WrongLevel => format!(
                     "the top of {object} ({:.2} m) is not above the robot ({level:.2} m)",
                     o.top_m()
                 ),
-            );
-        }
-        let here = self.robot.position_m.xy();
-        let dist = o.footprint.distance_to_point(here);
-        if dist.is_nan() || dist > self.robot_spec.reach_m {
-            return fail(
-                FailureReason::NotBeside,
-                format!(
-                    "the robot is {dist:.2} m from {object}; it must be within {:.2} m to climb",
-                    self.robot_spec.reach_m
+                FailureReason::NotBeside => format!(
+                    "the robot is {:.2} m from {object}; it must be within {:.2} m to climb",
+                    o.footprint.distance_to_point(here),
+                    spec.reach_m
                 ),
-            );
-        }
-        if rise > self.robot_spec.max_climb_m + 1e-9 {
-            return fail(
-                FailureReason::TooHigh,
-                format!(
+                FailureReason::TooHigh => format!(
                     "{object} is {rise:.2} m above the robot; it can climb at most {:.2} m",
-                    self.robot_spec.max_climb_m
+                    spec.max_climb_m
                 ),
-            );
-        }
-        let s = o.footprint.size();
-        if s.x < self.robot_spec.width_m || s.y < self.robot_spec.width_m {
-            return fail(
-                FailureReason::NoRoom,
-                format!(
+                _ => format!(
                     "the top of {object} ({:.2} x {:.2} m) is too small for the robot",
                     s.x, s.y
                 ),
-            );
+            };
+            return fail(reason, detail);
         }
         let c = o.center();
         let mut robot = self.robot.clone();
@@ -1093,6 +1116,39 @@ impl SceneModel {
             robot_path: vec![here, c],
         })
     }
+}
+
+/// The climbing rule without messages: `None` when a robot at `here` on `level` (standing on that very
+/// object if `already_on`) may climb onto an object of this kind, footprint and top height; else the
+/// first rule it breaks, in the order of the module docs.
+pub(crate) fn climb_rule(
+    spec: &RobotSpec,
+    kind: ObjectKind,
+    footprint: &Rect,
+    top_m: f64,
+    here: Vec2,
+    level: f64,
+    already_on: bool,
+) -> Option<FailureReason> {
+    if kind == ObjectKind::Wall || already_on {
+        return Some(FailureReason::InvalidTarget);
+    }
+    let rise = top_m - level;
+    if rise.is_nan() || rise <= LEVEL_TOL_M {
+        return Some(FailureReason::WrongLevel);
+    }
+    let dist = footprint.distance_to_point(here);
+    if dist.is_nan() || dist > spec.reach_m {
+        return Some(FailureReason::NotBeside);
+    }
+    if rise > spec.max_climb_m + 1e-9 {
+        return Some(FailureReason::TooHigh);
+    }
+    let s = footprint.size();
+    if s.x < spec.width_m || s.y < spec.width_m {
+        return Some(FailureReason::NoRoom);
+    }
+    None
 }
 
 impl fmt::Display for SceneModel {

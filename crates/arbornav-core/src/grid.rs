@@ -252,10 +252,6 @@ impl<'g> Occupancy<'g> {
         }
     }
 
-    pub(crate) fn grid(&self) -> &'g AreaGrid {
-        self.grid
-    }
-
     fn is_free(&self, idx: usize) -> bool {
         self.free.get(idx).copied().unwrap_or(false)
     }

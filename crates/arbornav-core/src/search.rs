@@ -20,22 +20,31 @@
 //! walking on top of an object is not needed by the candidate set. A walk is used only when the robot is not
 //! already beside the object it climbs first.
 //!
-//! The search is a breadth-first search over push sequences with state deduplication (robot position and
-//! level, box positions, rounded to 1 mm). In every state it closes the plan analytically: it tries every
-//! climb chain (a DAG, since every climb goes up) from where the robot stands or from a walk beside the first
-//! object. Layers stop as soon as no deeper push sequence can give a plan within the best length found plus
-//! [`SearchLimits::slack_len`] (each finishing needs at least ⌈goal height / max climb⌉ climbs), or within
-//! [`SearchLimits::max_len`]. Before searching, a height check proves infeasibility cheaply when no chain of
-//! object heights leads from the robot's level to the goal's top.
+//! The search deepens a bound on the plan length (iterative deepening from ⌈goal height / max climb⌉, the
+//! fewest climbs any plan needs, up to [`SearchLimits::max_len`]). Within one bound it runs a breadth-first
+//! search over push sequences with state deduplication (robot position and level, box positions, rounded to
+//! 1 mm), and closes every state analytically: every climb chain (a DAG, since every climb goes up) from
+//! where the robot stands, or after one walk beside the first object of the chain. Pruning that keeps the
+//! result exact: a walk is tried only towards an object from whose top a climb chain reaches the goal; the
+//! pushes of the last layer of a bound (after which only climbs fit) are tried only when the robot's
+//! predicted end behind the box starts a climb chain to the goal; a state's pushes are computed once and
+//! reused by deeper bounds; the walks re-approaching a box in an L-shaped push are memoised by
+//! configuration. The first bound with a plan gives the shortest length; with a positive
+//! [`SearchLimits::slack_len`] one more run collects plans up to that many primitives longer. Before searching, a height check
+//! proves infeasibility at once when no chain of object heights leads from the robot's level to the goal's
+//! top.
 //!
 //! Plans are sorted by (length, cost in seconds, primitive keys); `complete` says the search was not cut by
 //! [`SearchLimits::max_expansions`], which makes the first plan a proven shortest one within the candidate
 //! set and an empty list a proof that no plan of at most `max_len` primitives exists in it.
 
-use crate::feasibility::{Evaluator, WalkMemo};
-use crate::{ObjectId, ObjectKind, Primitive, SceneModel, Side, TARGET_GRID_M, Target, Vec2};
+use crate::feasibility::{Evaluator, WalkMemo, climb_rule};
+use crate::{
+    CLIMB_DURATION_S, ObjectId, ObjectKind, Primitive, Rect, SceneModel, Side, TARGET_GRID_M,
+    Target, Vec2,
+};
 use serde::{Deserialize, Serialize};
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// How far and how long [`shortest_plans`] may search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -169,14 +178,6 @@ pub fn candidate_primitives(model: &SceneModel) -> Vec<Primitive> {
     out
 }
 
-struct Node {
-    model: SceneModel,
-    parent: Option<usize>,
-    step: Option<Primitive>,
-    cost_s: f64,
-    depth: usize,
-}
-
 fn state_key(m: &SceneModel) -> Vec<i64> {
     let q = |v: f64| {
         if v.is_finite() {
@@ -200,108 +201,353 @@ fn state_key(m: &SceneModel) -> Vec<i64> {
     k
 }
 
-/// Every climb chain from the model's state to the goal, of at most `max_steps` climbs.
-fn climb_chains(
-    model: &SceneModel,
-    goal: &ObjectId,
-    prefix: &mut Vec<Primitive>,
-    cost_s: f64,
-    max_steps: usize,
-    out: &mut Vec<(Vec<Primitive>, f64)>,
+/// The model's objects with one box possibly moved: the state a push would leave, without building it.
+struct Hyp<'a> {
+    model: &'a SceneModel,
+    moved: Option<(usize, Rect)>,
+}
+
+impl Hyp<'_> {
+    fn footprint(&self, k: usize) -> Option<Rect> {
+        match self.moved {
+            Some((mk, r)) if mk == k => Some(r),
+            _ => self.model.objects.get(k).map(|o| o.footprint),
+        }
+    }
+}
+
+/// Climb chains (object indices) that take the robot at `here`, on `level`, standing on `on`, to the goal
+/// in at most `max` climbs; stops after `limit` chains.
+#[allow(clippy::too_many_arguments)]
+fn chains(
+    h: &Hyp<'_>,
+    goal: usize,
+    here: Vec2,
+    level: f64,
+    on: Option<usize>,
+    max: usize,
+    prefix: &mut Vec<usize>,
+    out: &mut Vec<Vec<usize>>,
+    limit: usize,
 ) {
-    if model.goal_reached(goal) {
-        out.push((prefix.clone(), cost_s));
+    if on == Some(goal) {
+        out.push(prefix.clone());
         return;
     }
-    if max_steps == 0 {
+    if max == 0 || out.len() >= limit {
         return;
     }
-    for o in model.objects.iter().filter(|o| o.is_climbable()) {
-        if let Ok(e) = model.climb(&o.id) {
-            let mut next = model.clone();
-            next.apply_effect(&e);
-            prefix.push(Primitive::climb_onto(o.id.clone()));
-            climb_chains(
-                &next,
+    let spec = &h.model.robot_spec;
+    for (k, o) in h.model.objects.iter().enumerate() {
+        if !o.is_climbable() || out.len() >= limit {
+            continue;
+        }
+        let Some(fp) = h.footprint(k) else { continue };
+        let top = o.top_m();
+        if climb_rule(spec, o.kind, &fp, top, here, level, on == Some(k)).is_none() {
+            prefix.push(k);
+            chains(
+                h,
                 goal,
+                fp.center(),
+                top,
+                Some(k),
+                max - 1,
                 prefix,
-                cost_s + e.duration_s,
-                max_steps - 1,
                 out,
+                limit,
             );
             prefix.pop();
         }
     }
 }
 
-/// Every way to finish from this state without pushing: `[walk_to beside(X)] climb_onto X ... climb_onto goal`.
+fn chain_exists(
+    h: &Hyp<'_>,
+    goal: usize,
+    here: Vec2,
+    level: f64,
+    on: Option<usize>,
+    max: usize,
+) -> bool {
+    let mut out = Vec::new();
+    chains(h, goal, here, level, on, max, &mut Vec::new(), &mut out, 1);
+    !out.is_empty()
+}
+
+fn climbs(m: &SceneModel, chain: &[usize]) -> Vec<Primitive> {
+    chain
+        .iter()
+        .filter_map(|&k| m.objects.get(k))
+        .map(|o| Primitive::climb_onto(o.id.clone()))
+        .collect()
+}
+
+/// Every way (up to `limit`) to finish from this state in at most `r` primitives without pushing:
+/// `[walk_to beside(X)] climb_onto X ... climb_onto goal`, with its cost.
 fn finishes(
     ev: &mut Evaluator<'_, '_, '_>,
-    model: &SceneModel,
-    goal: &ObjectId,
-    max_steps: usize,
+    m: &SceneModel,
+    goal: usize,
+    r: usize,
+    limit: usize,
 ) -> Vec<(Vec<Primitive>, f64)> {
     let mut out = Vec::new();
-    if max_steps == 0 {
+    let h = Hyp {
+        model: m,
+        moved: None,
+    };
+    let here = m.robot.position_m.xy();
+    let level = m.robot.position_m.z;
+    let on = m.robot.standing_on.as_ref().and_then(|id| m.index_of(id));
+    if m.robot.standing_on.is_some() && on.is_none() {
         return out;
     }
-    if model.robot.standing_on.is_some() {
-        climb_chains(model, goal, &mut Vec::new(), 0.0, max_steps, &mut out);
+    let mut found = Vec::new();
+    chains(
+        &h,
+        goal,
+        here,
+        level,
+        on,
+        r,
+        &mut Vec::new(),
+        &mut found,
+        limit,
+    );
+    for c in &found {
+        out.push((climbs(m, c), c.len() as f64 * CLIMB_DURATION_S));
+    }
+    if on.is_some() || r < 2 {
         return out;
     }
-    for o in model.objects.iter().filter(|o| o.is_climbable()) {
-        let climb = Primitive::climb_onto(o.id.clone());
-        if let Ok(e) = model.climb(&o.id) {
-            let mut next = model.clone();
-            next.apply_effect(&e);
-            climb_chains(
-                &next,
-                goal,
-                &mut vec![climb],
-                e.duration_s,
-                max_steps - 1,
-                &mut out,
-            );
+    let spec = &m.robot_spec;
+    for (k, o) in m.objects.iter().enumerate() {
+        if !o.is_climbable() || out.len() >= limit {
             continue;
         }
-        if max_steps < 2 {
+        let fp = o.footprint;
+        // climbable from right here: walking first is only a longer variant
+        if climb_rule(spec, o.kind, &fp, o.top_m(), here, level, false).is_none() {
+            continue;
+        }
+        // from beside it (distance 0 stands for "beside"), and onwards to the goal
+        if climb_rule(spec, o.kind, &fp, o.top_m(), fp.center(), level, false).is_some()
+            || !chain_exists(&h, goal, fp.center(), o.top_m(), Some(k), r - 2)
+        {
             continue;
         }
         for side in Side::ALL {
             let walk = Primitive::walk_to(Target::beside(o.id.clone(), side));
             let Ok(w) = ev.evaluate(&walk) else { continue };
-            let mut beside = model.clone();
-            beside.apply_effect(&w);
-            let Ok(c) = beside.climb(&o.id) else { continue };
-            beside.apply_effect(&c);
-            climb_chains(
-                &beside,
+            let at = w.robot.position_m.xy();
+            if climb_rule(spec, o.kind, &fp, o.top_m(), at, level, false).is_some() {
+                continue;
+            }
+            let mut rest = Vec::new();
+            chains(
+                &h,
                 goal,
-                &mut vec![walk, climb.clone()],
-                w.duration_s + c.duration_s,
-                max_steps - 2,
-                &mut out,
+                fp.center(),
+                o.top_m(),
+                Some(k),
+                r - 2,
+                &mut Vec::new(),
+                &mut rest,
+                limit,
             );
+            for c in rest {
+                let mut prims = vec![walk.clone(), Primitive::climb_onto(o.id.clone())];
+                prims.extend(climbs(m, &c));
+                out.push((
+                    prims,
+                    w.duration_s + (1 + c.len()) as f64 * CLIMB_DURATION_S,
+                ));
+            }
         }
     }
     out
 }
 
-/// Whether some chain of object tops, each at most one climb above the last, leads from `level` to the
-/// goal's top (positions ignored): a cheap proof of infeasibility when it fails.
+/// A state reached by one push.
+#[derive(Clone)]
+struct Child {
+    model: SceneModel,
+    key: Vec<i64>,
+    step: Primitive,
+    duration_s: f64,
+}
+
+/// The pushes from a state. With `climbs_only = Some(r)`, only those after which the robot could climb to
+/// the goal in at most `r` climbs without walking (the last layer of a bound).
+fn push_children(
+    ev: &mut Evaluator<'_, '_, '_>,
+    m: &SceneModel,
+    goal: usize,
+    climbs_only: Option<usize>,
+) -> Vec<Child> {
+    let mut cands = Vec::new();
+    push_candidates(m, &mut cands);
+    let level = m.robot.position_m.z;
+    let mut out = Vec::new();
+    for p in cands {
+        if let (Some(r), Primitive::PushTo { object, target }) = (climbs_only, &p) {
+            let Some(bi) = m.index_of(object) else {
+                continue;
+            };
+            let Ok(to) = m.resolve_target(target, Some(object)) else {
+                continue;
+            };
+            let Some(size) = m.objects.get(bi).map(|o| o.footprint.size()) else {
+                continue;
+            };
+            let h = Hyp {
+                model: m,
+                moved: Some((bi, Rect::from_center(to, size.x, size.y))),
+            };
+            let ends = m.push_end_candidates(bi, to);
+            if !ends
+                .iter()
+                .any(|e| chain_exists(&h, goal, *e, level, None, r))
+            {
+                continue;
+            }
+        }
+        let Ok(e) = ev.evaluate(&p) else { continue };
+        if e.duration_s <= 0.0 {
+            continue;
+        }
+        let mut model = m.clone();
+        model.apply_effect(&e);
+        let key = state_key(&model);
+        out.push(Child {
+            model,
+            key,
+            step: p,
+            duration_s: e.duration_s,
+        });
+    }
+    out
+}
+
+struct Node {
+    model: SceneModel,
+    parent: Option<usize>,
+    step: Option<Primitive>,
+    cost_s: f64,
+    depth: usize,
+}
+
+/// What one bounded run needs across bounds.
+struct Search<'a> {
+    goal: usize,
+    min_finish: usize,
+    limits: &'a SearchLimits,
+    grid: crate::grid::AreaGrid,
+    memo: WalkMemo,
+    /// Every push from a state, by state key.
+    expansions: HashMap<Vec<i64>, Vec<Child>>,
+    expanded: usize,
+}
+
+impl Search<'_> {
+    /// All plans of at most `bound` primitives; `None` when the expansion budget ran out first (with the
+    /// plans found so far).
+    fn bounded(&mut self, root: &SceneModel, bound: usize) -> (Vec<Plan>, bool) {
+        let limit = self.limits.max_plans.saturating_mul(4).max(8);
+        let mut nodes = vec![Node {
+            model: root.clone(),
+            parent: None,
+            step: None,
+            cost_s: 0.0,
+            depth: 0,
+        }];
+        let mut seen: HashSet<Vec<i64>> = HashSet::new();
+        seen.insert(state_key(root));
+        let mut layer = vec![0usize];
+        let mut found: Vec<(usize, Vec<Primitive>, f64)> = Vec::new();
+        let mut within_budget = true;
+        let mut depth = 0usize;
+        'layers: while !layer.is_empty() && depth + self.min_finish <= bound {
+            let mut next = Vec::new();
+            for &idx in &layer {
+                if self.expanded >= self.limits.max_expansions {
+                    within_budget = false;
+                    break 'layers;
+                }
+                self.expanded += 1;
+                let Some(node) = nodes.get(idx) else { continue };
+                let mut ev = Evaluator::for_search(&node.model, &self.grid, &mut self.memo);
+                for (prims, cost) in finishes(&mut ev, &node.model, self.goal, bound - depth, limit)
+                {
+                    found.push((idx, prims, cost));
+                }
+                if node.model.robot.standing_on.is_some() || depth + 1 + self.min_finish > bound {
+                    continue;
+                }
+                let r_child = bound - depth - 1;
+                let key = state_key(&node.model);
+                let children = if let Some(all) = self.expansions.get(&key) {
+                    all.clone()
+                } else if r_child > self.min_finish {
+                    let all = push_children(&mut ev, &node.model, self.goal, None);
+                    self.expansions.insert(key, all.clone());
+                    all
+                } else {
+                    push_children(&mut ev, &node.model, self.goal, Some(r_child))
+                };
+                let (cost_s, parent_depth) = (node.cost_s, node.depth);
+                for c in children {
+                    if seen.insert(c.key) {
+                        nodes.push(Node {
+                            model: c.model,
+                            parent: Some(idx),
+                            step: Some(c.step),
+                            cost_s: cost_s + c.duration_s,
+                            depth: parent_depth + 1,
+                        });
+                        next.push(nodes.len() - 1);
+                    }
+                }
+            }
+            layer = next;
+            depth += 1;
+        }
+        let mut plans = Vec::with_capacity(found.len());
+        for (idx, finish, cost) in found {
+            let Some(node) = nodes.get(idx) else { continue };
+            let mut prims = Vec::with_capacity(node.depth + finish.len());
+            let mut cur = Some(idx);
+            while let Some(c) = cur {
+                let Some(n) = nodes.get(c) else { break };
+                if let Some(s) = &n.step {
+                    prims.push(s.clone());
+                }
+                cur = n.parent;
+            }
+            prims.reverse();
+            prims.extend(finish);
+            plans.push(Plan {
+                primitives: prims,
+                cost_s: node.cost_s + cost,
+            });
+        }
+        (plans, within_budget)
+    }
+}
+
+/// Whether some chain of object tops, each at most one climb above the last, leads from the robot's level to
+/// the goal's top (positions ignored): a cheap proof of infeasibility when it fails.
 fn heights_allow(model: &SceneModel, goal: &ObjectId) -> bool {
     let Some(g) = model.object(goal) else {
         return false;
     };
     let max = model.robot_spec.max_climb_m + 1e-9;
+    let w = model.robot_spec.width_m;
     let mut tops: Vec<f64> = model
         .objects
         .iter()
-        .filter(|o| {
-            o.is_climbable()
-                && o.footprint.size().x >= model.robot_spec.width_m
-                && o.footprint.size().y >= model.robot_spec.width_m
-        })
+        .filter(|o| o.is_climbable() && o.footprint.size().x >= w && o.footprint.size().y >= w)
         .map(|o| o.top_m())
         .collect();
     tops.sort_by(f64::total_cmp);
@@ -315,8 +561,21 @@ fn heights_allow(model: &SceneModel, goal: &ObjectId) -> bool {
     g.top_m() <= reached + 1e-9
 }
 
+fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
+    let mut keyed: Vec<(String, Plan)> = plans.into_iter().map(|p| (p.key(), p)).collect();
+    keyed.sort_by(|a, b| {
+        a.1.len()
+            .cmp(&b.1.len())
+            .then(a.1.cost_s.total_cmp(&b.1.cost_s))
+            .then(a.0.cmp(&b.0))
+    });
+    keyed.dedup_by(|a, b| a.0 == b.0);
+    keyed.into_iter().take(max_plans).map(|(_, p)| p).collect()
+}
+
 /// The shortest plans (fewest primitives, then least time) that bring the robot onto `goal` in the model,
 /// within `limits`. See the module docs for the candidate set, the plan shape and what `complete` proves.
+/// An unknown goal gives no plan (complete: the model holds none); a goal already reached, one empty plan.
 pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits) -> SearchResult {
     let mut result = SearchResult {
         plans: Vec::new(),
@@ -333,140 +592,39 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
     if limits.max_len == 0 || limits.max_plans == 0 || !heights_allow(model, goal) {
         return result;
     }
-    let Some(goal_obj) = model.object(goal) else {
+    let (Some(goal_idx), Some(goal_obj)) = (model.index_of(goal), model.object(goal)) else {
         return result;
     };
     let climb = model.robot_spec.max_climb_m.max(1e-3);
-    let min_finish = (((goal_obj.top_m() - model.robot.position_m.z) / climb) - 1e-9)
-        .ceil()
-        .max(1.0) as usize;
-
-    let grid = model.area_grid();
-    let mut memo = WalkMemo::new();
-    let mut nodes = vec![Node {
-        model: model.clone(),
-        parent: None,
-        step: None,
-        cost_s: 0.0,
-        depth: 0,
-    }];
-    let mut seen: HashSet<Vec<i64>> = HashSet::new();
-    seen.insert(state_key(model));
-    let mut layer = vec![0usize];
-    let mut found: Vec<(usize, Vec<Primitive>, f64)> = Vec::new();
-    let mut best_len: Option<usize> = None;
-    let bound = |best: Option<usize>| {
-        best.map_or(limits.max_len, |b| {
-            (b + limits.slack_len).min(limits.max_len)
-        })
+    let rise = goal_obj.top_m() - model.robot.position_m.z;
+    let min_finish = ((rise / climb) - 1e-9).ceil().max(1.0) as usize;
+    let mut search = Search {
+        goal: goal_idx,
+        min_finish,
+        limits,
+        grid: model.area_grid(),
+        memo: WalkMemo::new(),
+        expansions: HashMap::new(),
+        expanded: 0,
     };
-    let mut depth = 0usize;
-    'layers: while !layer.is_empty() {
-        if depth + min_finish > bound(best_len) {
+    for bound in min_finish..=limits.max_len {
+        let (mut plans, ok) = search.bounded(model, bound);
+        if ok && !plans.is_empty() && limits.slack_len > 0 {
+            let wider = (bound + limits.slack_len).min(limits.max_len);
+            if wider > bound {
+                let (more, ok_more) = search.bounded(model, wider);
+                plans = more;
+                result.complete = ok_more;
+            }
+        }
+        if !ok {
+            result.complete = false;
+        }
+        if !plans.is_empty() || !ok {
+            result.plans = sorted(plans, limits.max_plans);
             break;
         }
-        // pass 1: close every state of the layer
-        let mut expandable = Vec::new();
-        for &idx in &layer {
-            if result.expanded >= limits.max_expansions {
-                result.complete = false;
-                break 'layers;
-            }
-            result.expanded += 1;
-            let node_model = &nodes[idx].model;
-            let mut ev = Evaluator::for_search(node_model, &grid, &mut memo);
-            let remaining = bound(best_len).saturating_sub(depth);
-            for (prims, cost) in finishes(&mut ev, node_model, goal, remaining) {
-                let len = depth + prims.len();
-                if len <= bound(best_len) {
-                    best_len = Some(best_len.map_or(len, |b| b.min(len)));
-                    found.push((idx, prims, cost));
-                }
-            }
-            if node_model.robot.standing_on.is_none() {
-                expandable.push(idx);
-            }
-        }
-        if depth + 1 + min_finish > bound(best_len) {
-            break;
-        }
-        // pass 2: push to the next layer
-        let mut next = Vec::new();
-        let mut cands = Vec::new();
-        for idx in expandable {
-            cands.clear();
-            push_candidates(&nodes[idx].model, &mut cands);
-            if cands.is_empty() {
-                continue;
-            }
-            let mut children = Vec::new();
-            {
-                let node_model = &nodes[idx].model;
-                let mut ev = Evaluator::for_search(node_model, &grid, &mut memo);
-                for p in &cands {
-                    if let Ok(e) = ev.evaluate(p) {
-                        if e.duration_s <= 0.0 {
-                            continue;
-                        }
-                        let mut child = node_model.clone();
-                        child.apply_effect(&e);
-                        children.push((child, p.clone(), e.duration_s));
-                    }
-                }
-            }
-            for (child, p, dur) in children {
-                if seen.insert(state_key(&child)) {
-                    let cost_s = nodes[idx].cost_s + dur;
-                    nodes.push(Node {
-                        model: child,
-                        parent: Some(idx),
-                        step: Some(p),
-                        cost_s,
-                        depth: depth + 1,
-                    });
-                    next.push(nodes.len() - 1);
-                }
-            }
-        }
-        layer = next;
-        depth += 1;
     }
-
-    let final_bound = bound(best_len);
-    let mut plans: Vec<Plan> = Vec::new();
-    for (idx, finish, cost) in found {
-        let Some(node) = nodes.get(idx) else { continue };
-        if node.depth + finish.len() > final_bound {
-            continue;
-        }
-        let mut prims = Vec::with_capacity(node.depth + finish.len());
-        let mut cur = Some(idx);
-        while let Some(c) = cur {
-            let Some(n) = nodes.get(c) else { break };
-            if let Some(s) = &n.step {
-                prims.push(s.clone());
-            }
-            cur = n.parent;
-        }
-        prims.reverse();
-        prims.extend(finish);
-        plans.push(Plan {
-            primitives: prims,
-            cost_s: node.cost_s + cost,
-        });
-    }
-    let mut keyed: Vec<(String, Plan)> = plans.into_iter().map(|p| (p.key(), p)).collect();
-    keyed.sort_by(|a, b| {
-        a.1.len()
-            .cmp(&b.1.len())
-            .then(a.1.cost_s.total_cmp(&b.1.cost_s))
-            .then(a.0.cmp(&b.0))
-    });
-    keyed.dedup_by(|a, b| a.0 == b.0);
-    result.plans = keyed
-        .into_iter()
-        .take(limits.max_plans)
-        .map(|(_, p)| p)
-        .collect();
+    result.expanded = search.expanded;
     result
 }

@@ -1,0 +1,41 @@
+//! Timing of the feasibility checks and the shortest-plan search on models of the paper's four scenarios.
+//!
+//! `cargo bench -p arbornav-core --bench search -- --warm-up-time 1 --measurement-time 2`
+
+use arbornav_core::{ObjectId, Primitive, SearchLimits, Side, Target, shortest_plans};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+#[path = "../tests/common/scenes.rs"]
+mod scenes;
+
+fn bench(c: &mut Criterion) {
+    let goal = ObjectId::new("platform");
+    let all = [
+        ("s1", scenes::s1()),
+        ("s2", scenes::s2()),
+        ("s3", scenes::s3()),
+        ("s4", scenes::s4()),
+    ];
+    for (name, m) in &all {
+        c.bench_function(&format!("reference/{name}"), |b| {
+            b.iter(|| shortest_plans(black_box(m), &goal, &SearchLimits::default()))
+        });
+    }
+    for (name, m) in &all {
+        let belief = scenes::as_belief(m.clone());
+        c.bench_function(&format!("quick_belief/{name}"), |b| {
+            b.iter(|| shortest_plans(black_box(&belief), &goal, &SearchLimits::quick()))
+        });
+    }
+    let s1 = scenes::s1();
+    let walk = Primitive::walk_to(Target::beside("platform", Side::West));
+    c.bench_function("check/walk_s1", |b| b.iter(|| black_box(&s1).check(&walk)));
+    let push = Primitive::push_to("red_box", Target::beside("platform", Side::West));
+    c.bench_function("check/push_l_s1", |b| {
+        b.iter(|| black_box(&s1).check(&push))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
