@@ -1,0 +1,158 @@
+//! The perfect-controller executor of the paper's section 4.1.
+//!
+//! A primitive's feasibility is decided on ground truth by the one implementation of the skill rules,
+//! [`arbornav_core::SceneModel`] (the FEASIBILITY rules), and a feasible primitive's outcome is set directly
+//! in the world (robot pose, moved box): "we assume a perfect low-level motion controller and directly set
+//! the robot and environment state". The planner sees only [`Environment::task`] and the observations.
+
+use crate::perception::Perception;
+use crate::scenario::Scenario;
+use crate::world::World;
+use arbornav_core::{
+    Environment, FailureReason, ModelObject, Movability, ObjectKind, Observation, Primitive,
+    SceneModel, SearchLimits, SearchResult, SkillOutcome, TaskSpec, WorldSnapshot, shortest_plans,
+};
+
+/// The perfect-controller environment: ground truth in a Rapier [`World`], egocentric [`Perception`], and
+/// feasibility from [`SceneModel`] on ground truth.
+pub struct PerfectEnv {
+    task: TaskSpec,
+    world: World,
+    perception: Perception,
+    /// Primitives executed so far (successful or not): the step index of the next observation.
+    executed: u32,
+    time_s: f64,
+}
+
+impl PerfectEnv {
+    /// A fresh episode of `scenario`; `seed` picks the perception noise (same seed, same observations).
+    pub fn new(scenario: &Scenario, seed: u64) -> Self {
+        Self {
+            task: scenario.task(),
+            world: World::new(scenario),
+            perception: Perception::new(scenario, seed),
+            executed: 0,
+            time_s: 0.0,
+        }
+    }
+
+    /// The full-information model of the world as it is now (for the reference planner and for checking
+    /// primitives; never hand it to a planner under test).
+    pub fn ground_truth_model(&self) -> SceneModel {
+        ground_truth_model(&self.task, &self.world)
+    }
+
+    /// The ground truth (read-only).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The robot's perception and memory (read-only).
+    pub fn perception(&self) -> &Perception {
+        &self.perception
+    }
+
+    /// Primitives executed so far, failed ones included.
+    pub fn executed(&self) -> u32 {
+        self.executed
+    }
+
+    /// Simulated time since the start, seconds.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    fn run(&mut self, primitive: &Primitive) -> SkillOutcome {
+        // The robot can only act on what it has seen: an unseen object is unknown to it even if it exists.
+        for id in primitive.objects() {
+            if !self.perception.knows(id) {
+                return SkillOutcome::failed(
+                    FailureReason::UnknownObject,
+                    format!("the robot has not seen any object called `{id}`"),
+                    0.0,
+                );
+            }
+        }
+        let model = self.ground_truth_model();
+        match model.check(primitive) {
+            Err(infeasible) => {
+                if infeasible.reason == FailureReason::Immovable
+                    && let Primitive::PushTo { object, .. } = primitive
+                {
+                    self.perception
+                        .learn_movability(object, Movability::Immovable);
+                }
+                self.time_s += infeasible.duration_s;
+                SkillOutcome::failed(infeasible.reason, infeasible.detail, infeasible.duration_s)
+            }
+            Ok(effect) => {
+                if let Some((id, to)) = &effect.moved {
+                    let from = self.world.object(id).map(|o| o.position_m);
+                    self.world.move_object(id, *to);
+                    if let Some(from) = from {
+                        self.perception.note_pushed(id, *to - from, &self.world);
+                    }
+                    self.perception.learn_movability(id, Movability::Movable);
+                }
+                self.world.set_robot(effect.robot.clone());
+                self.time_s += effect.duration_s;
+                SkillOutcome::succeeded(effect.detail, effect.duration_s)
+            }
+        }
+    }
+}
+
+impl Environment for PerfectEnv {
+    fn task(&self) -> &TaskSpec {
+        &self.task
+    }
+
+    fn observe(&mut self) -> Observation {
+        self.perception
+            .observe(&self.world, self.executed, self.time_s)
+    }
+
+    fn execute(&mut self, primitive: &Primitive) -> SkillOutcome {
+        let outcome = self.run(primitive);
+        self.executed = self.executed.saturating_add(1);
+        outcome
+    }
+
+    fn goal_reached(&self) -> bool {
+        self.world.robot().standing_on.as_ref() == Some(&self.task.goal_object)
+    }
+
+    fn snapshot(&self) -> Option<WorldSnapshot> {
+        Some(self.world.snapshot(self.time_s))
+    }
+}
+
+fn ground_truth_model(task: &TaskSpec, world: &World) -> SceneModel {
+    let objects = world
+        .objects()
+        .map(|o| match o.kind {
+            ObjectKind::Box => {
+                ModelObject::new_box(o.id.clone(), o.position_m, o.size_m, o.movable)
+            }
+            ObjectKind::Platform => ModelObject::new_platform(o.id.clone(), o.position_m, o.size_m),
+            ObjectKind::Wall => ModelObject::new_wall(o.id.clone(), o.footprint(), o.size_m.z),
+        })
+        .collect();
+    SceneModel::new(
+        task.area.clone(),
+        task.bounds,
+        task.robot.clone(),
+        world.robot().clone(),
+        objects,
+    )
+}
+
+/// The full-information shortest plans of a scenario from its start (at most
+/// [`SearchLimits::default`]'s 10 primitives), or, when `plans` is empty and `complete` is true, the proof
+/// that none exists. This is the yardstick the planners are measured against.
+pub fn reference_plan(scenario: &Scenario) -> SearchResult {
+    let world = World::new(scenario);
+    let task = scenario.task();
+    let model = ground_truth_model(&task, &world);
+    shortest_plans(&model, &task.goal_object, &SearchLimits::default())
+}

@@ -1,0 +1,387 @@
+//! Egocentric perception: what the robot sees from where it stands, and what it remembers.
+//!
+//! An object is seen when at least one of a few sample points on it (the top centre, the four top corners,
+//! the middle of each side face) lies inside the sensing range and the horizontal field of view and the
+//! ray from the sensor to it reaches the object before any other collider (ray casts through Rapier's
+//! query pipeline). Its estimated size and position carry a seeded Gaussian error of standard deviation
+//! `base + per_m * d` at distance `d`, so estimates improve as the robot closes in. Movability is never
+//! seen: it is learned by pushing. Same seed, same observations. See `docs/perception.md`.
+//! This module reads ground truth and must hand out only estimates.
+
+use crate::scenario::{PerceptionConfig, Scenario};
+use crate::world::{TruthObject, World};
+use arbornav_core::{
+    Movability, ObjectId, ObjectKind, Observation, PerceivedObject, RobotSpec, Vec2, Vec3,
+};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Estimated extents never go below this, metres.
+const MIN_ESTIMATED_EXTENT_M: f64 = 0.01;
+/// Sample points are pulled this far into the object, so that a ray aimed at one surely enters it, metres.
+const SAMPLE_INSET_M: f64 = 0.02;
+
+/// A sighting of one object from the current pose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sighting {
+    pub id: ObjectId,
+    /// Horizontal distance from the sensor to the object's footprint, metres (0 when above it).
+    pub distance_m: f64,
+    /// How many of the sample points were visible.
+    pub visible_samples: usize,
+}
+
+#[derive(Clone, Debug)]
+struct Memory {
+    object: PerceivedObject,
+    /// The ground-truth pose version the estimate was made at (stale after a push).
+    pose_version: u32,
+}
+
+/// The robot's perception and memory of one episode.
+#[derive(Clone, Debug)]
+pub struct Perception {
+    config: PerceptionConfig,
+    robot: RobotSpec,
+    sensor_height_m: f64,
+    seed: u64,
+    memory: BTreeMap<ObjectId, Memory>,
+    /// The memory as the last observation reported it, to tell what changed.
+    last_reported: BTreeMap<ObjectId, PerceivedObject>,
+    /// Objects whose movability was learned since the last observation.
+    learned: BTreeSet<ObjectId>,
+}
+
+impl Perception {
+    pub fn new(scenario: &Scenario, seed: u64) -> Self {
+        Self {
+            config: scenario.perception.clone(),
+            robot: scenario.robot.clone(),
+            sensor_height_m: scenario.sensor_height_m,
+            seed,
+            memory: BTreeMap::new(),
+            last_reported: BTreeMap::new(),
+            learned: BTreeSet::new(),
+        }
+    }
+
+    /// Standard deviation of a size estimate seen from `distance_m`, metres.
+    pub fn size_sigma_m(&self, distance_m: f64) -> f64 {
+        self.config.size_sigma_base_m + self.config.size_sigma_per_m * distance_m.max(0.0)
+    }
+
+    /// Standard deviation of a position estimate seen from `distance_m`, metres.
+    pub fn position_sigma_m(&self, distance_m: f64) -> f64 {
+        self.config.position_sigma_base_m + self.config.position_sigma_per_m * distance_m.max(0.0)
+    }
+
+    /// Whether the robot has ever seen this object.
+    pub fn knows(&self, id: &ObjectId) -> bool {
+        self.memory.contains_key(id)
+    }
+
+    /// What the robot remembers about an object.
+    pub fn remembered(&self, id: &ObjectId) -> Option<&PerceivedObject> {
+        self.memory.get(id).map(|m| &m.object)
+    }
+
+    /// Every remembered object, sorted by id.
+    pub fn memory(&self) -> impl Iterator<Item = &PerceivedObject> {
+        self.memory.values().map(|m| &m.object)
+    }
+
+    /// Position of the sensor in the world, metres.
+    pub fn sensor_m(&self, world: &World) -> Vec3 {
+        let r = world.robot();
+        Vec3::new(
+            r.position_m.x,
+            r.position_m.y,
+            r.position_m.z + self.sensor_height_m,
+        )
+    }
+
+    /// The objects in view from the robot's current pose, sorted by id.
+    pub fn visible(&self, world: &World) -> Vec<Sighting> {
+        let sensor = self.sensor_m(world);
+        let yaw = world.robot().yaw_rad;
+        let half_fov = self.robot.fov_deg.to_radians() / 2.0;
+        let range = self.robot.sensing_range_m;
+        let mut out = Vec::new();
+        for o in world.objects() {
+            if world.robot().standing_on.as_ref() == Some(&o.id) {
+                // The surface underfoot is known by touch.
+                out.push(Sighting {
+                    id: o.id.clone(),
+                    distance_m: 0.0,
+                    visible_samples: 1,
+                });
+                continue;
+            }
+            let mut count = 0;
+            for p in sample_points(o) {
+                let dx = p.x - sensor.x;
+                let dy = p.y - sensor.y;
+                let dz = p.z - sensor.z;
+                let dist = (dx * dx + dy * dy + dz * dz).sqrt();
+                if dist > range {
+                    continue;
+                }
+                if half_fov < std::f64::consts::PI - 1e-12 {
+                    let bearing = wrap_angle(dy.atan2(dx) - yaw);
+                    if bearing.abs() > half_fov {
+                        continue;
+                    }
+                }
+                let unoccluded = match world.first_hit(sensor, p) {
+                    None => true,
+                    Some((hit, _)) => hit == Some(&o.id),
+                };
+                if unoccluded {
+                    count += 1;
+                }
+            }
+            if count > 0 {
+                let distance_m = o.footprint().distance_to_point(sensor.xy());
+                out.push(Sighting {
+                    id: o.id.clone(),
+                    distance_m,
+                    visible_samples: count,
+                });
+            }
+        }
+        out
+    }
+
+    /// The seeded estimate of an object seen from `distance_m` in observation `step`.
+    fn estimate(&self, o: &TruthObject, distance_m: f64, step: u32) -> (Vec3, Vec2, f64) {
+        if o.kind == ObjectKind::Wall && self.config.exact_walls {
+            return (o.size_m, o.position_m, 0.0);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(self.seed, o.id.as_str(), step));
+        let s_sigma = self.size_sigma_m(distance_m);
+        let p_sigma = self.position_sigma_m(distance_m);
+        let mut n = || gaussian(&mut rng);
+        let sx = (o.size_m.x + s_sigma * n()).max(MIN_ESTIMATED_EXTENT_M);
+        let sy = (o.size_m.y + s_sigma * n()).max(MIN_ESTIMATED_EXTENT_M);
+        let sz = (o.size_m.z + o.height_bias_per_m * distance_m + s_sigma * n())
+            .max(MIN_ESTIMATED_EXTENT_M);
+        let px = o.position_m.x + p_sigma * n();
+        let py = o.position_m.y + p_sigma * n();
+        (Vec3::new(sx, sy, sz), Vec2::new(px, py), s_sigma)
+    }
+
+    /// Perceives from the current pose: updates the memory and returns the observation for `step`.
+    pub fn observe(&mut self, world: &World, step: u32, time_s: f64) -> Observation {
+        let sightings = self.visible(world);
+        let visible_ids: BTreeSet<&ObjectId> = sightings.iter().map(|s| &s.id).collect();
+        let mut new_objects = Vec::new();
+        for s in &sightings {
+            let Some(o) = world.object(&s.id) else {
+                continue;
+            };
+            let (size_m, position_m, sigma) = self.estimate(o, s.distance_m, step);
+            let fresh = PerceivedObject {
+                id: o.id.clone(),
+                kind: o.kind,
+                colour: o.colour.clone(),
+                size_m,
+                position_m: Vec3::new(position_m.x, position_m.y, 0.0),
+                size_sigma_m: sigma,
+                movable: if o.kind == ObjectKind::Box {
+                    Movability::Unknown
+                } else {
+                    Movability::Immovable
+                },
+                visible: true,
+                last_seen_step: step,
+            };
+            match self.memory.get_mut(&s.id) {
+                None => {
+                    new_objects.push(s.id.clone());
+                    self.memory.insert(
+                        s.id.clone(),
+                        Memory {
+                            object: fresh,
+                            pose_version: o.pose_version,
+                        },
+                    );
+                }
+                Some(m) => {
+                    let better = sigma < m.object.size_sigma_m - 1e-9;
+                    let stale = m.pose_version != o.pose_version;
+                    let movable = m.object.movable;
+                    if better || stale {
+                        m.object = PerceivedObject { movable, ..fresh };
+                        m.pose_version = o.pose_version;
+                    } else {
+                        m.object.visible = true;
+                        m.object.last_seen_step = step;
+                    }
+                }
+            }
+        }
+        for (id, m) in self.memory.iter_mut() {
+            if !visible_ids.contains(id) {
+                m.object.visible = false;
+            }
+        }
+        let threshold = self.config.revision_threshold_m;
+        let position_threshold = self.config.position_revision_threshold_m;
+        let mut revised = Vec::new();
+        for (id, m) in &self.memory {
+            let Some(before) = self.last_reported.get(id) else {
+                continue;
+            };
+            let now = &m.object;
+            let beyond = |a: f64, b: f64, t: f64| (a - b).abs() > t;
+            let changed = beyond(now.size_m.x, before.size_m.x, threshold)
+                || beyond(now.size_m.y, before.size_m.y, threshold)
+                || beyond(now.size_m.z, before.size_m.z, threshold)
+                || beyond(now.position_m.x, before.position_m.x, position_threshold)
+                || beyond(now.position_m.y, before.position_m.y, position_threshold)
+                || now.movable != before.movable
+                || self.learned.contains(id);
+            if changed {
+                revised.push(id.clone());
+            }
+        }
+        self.learned.clear();
+        self.last_reported = self
+            .memory
+            .iter()
+            .map(|(k, m)| (k.clone(), m.object.clone()))
+            .collect();
+        let objects: Vec<PerceivedObject> =
+            self.memory.values().map(|m| m.object.clone()).collect();
+        Observation {
+            step,
+            time_s,
+            robot: world.robot().clone(),
+            objects,
+            new_objects,
+            revised_objects: revised,
+        }
+    }
+
+    /// Records what a push taught: the box is (im)movable.
+    pub fn learn_movability(&mut self, id: &ObjectId, movable: Movability) {
+        if let Some(m) = self.memory.get_mut(id)
+            && m.object.movable != movable
+        {
+            m.object.movable = movable;
+            self.learned.insert(id.clone());
+        }
+    }
+
+    /// Records that the robot itself moved a box by `displacement_m`: the remembered position follows, and
+    /// the change is not reported as a revision (the robot expected it).
+    pub fn note_pushed(&mut self, id: &ObjectId, displacement_m: Vec2, world: &World) {
+        if let Some(m) = self.memory.get_mut(id) {
+            m.object.position_m.x += displacement_m.x;
+            m.object.position_m.y += displacement_m.y;
+            if let Some(o) = world.object(id) {
+                m.pose_version = o.pose_version;
+            }
+            if let Some(r) = self.last_reported.get_mut(id) {
+                r.position_m.x += displacement_m.x;
+                r.position_m.y += displacement_m.y;
+            }
+        }
+    }
+}
+
+/// Sample points on an object: top centre, top corners, middle of each side face; inset so rays enter it.
+fn sample_points(o: &TruthObject) -> Vec<Vec3> {
+    let c = o.position_m;
+    let hx = (o.size_m.x / 2.0 - SAMPLE_INSET_M).max(o.size_m.x / 4.0);
+    let hy = (o.size_m.y / 2.0 - SAMPLE_INSET_M).max(o.size_m.y / 4.0);
+    let top = (o.size_m.z - SAMPLE_INSET_M).max(o.size_m.z * 0.75);
+    let mid = o.size_m.z / 2.0;
+    let mut pts = vec![
+        Vec3::new(c.x, c.y, top),
+        Vec3::new(c.x - hx, c.y - hy, top),
+        Vec3::new(c.x + hx, c.y - hy, top),
+        Vec3::new(c.x + hx, c.y + hy, top),
+        Vec3::new(c.x - hx, c.y + hy, top),
+        Vec3::new(c.x - hx, c.y, mid),
+        Vec3::new(c.x + hx, c.y, mid),
+        Vec3::new(c.x, c.y - hy, mid),
+        Vec3::new(c.x, c.y + hy, mid),
+    ];
+    // Long objects (walls): more points along the long side, so that a partly hidden wall is still seen.
+    let long = o.size_m.x.max(o.size_m.y);
+    let extra = ((long / 1.0).floor() as usize).min(16);
+    for k in 1..extra {
+        let t = k as f64 / extra as f64 - 0.5;
+        if o.size_m.x >= o.size_m.y {
+            pts.push(Vec3::new(c.x + t * 2.0 * hx, c.y, top));
+        } else {
+            pts.push(Vec3::new(c.x, c.y + t * 2.0 * hy, top));
+        }
+    }
+    pts
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let mut a = a.rem_euclid(tau);
+    if a > std::f64::consts::PI {
+        a -= tau;
+    }
+    a
+}
+
+/// A seed for the noise of one object in one observation: SplitMix64 over the episode seed, the id's
+/// FNV-1a hash and the step, so every (seed, object, step) has its own reproducible stream.
+fn stream_seed(seed: u64, id: &str, step: u32) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in id.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    splitmix(splitmix(seed ^ h) ^ u64::from(step))
+}
+
+fn splitmix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A standard normal draw (Box–Muller; `rand` without `rand_distr`).
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    let u1 = u1.max(f64::MIN_POSITIVE);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angles_wrap_into_minus_pi_pi() {
+        assert!((wrap_angle(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-9);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn streams_differ_by_object_and_step() {
+        assert_ne!(stream_seed(1, "red_box", 0), stream_seed(1, "blue_box", 0));
+        assert_ne!(stream_seed(1, "red_box", 0), stream_seed(1, "red_box", 1));
+        assert_eq!(stream_seed(7, "red_box", 3), stream_seed(7, "red_box", 3));
+    }
+
+    #[test]
+    fn gaussian_has_roughly_unit_variance() {
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        let xs: Vec<f64> = (0..4000).map(|_| gaussian(&mut rng)).collect();
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
+        assert!(mean.abs() < 0.06, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.08, "var {var}");
+    }
+}
