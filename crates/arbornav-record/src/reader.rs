@@ -1,0 +1,325 @@
+//! Reading an episode back from its MCAP file: metadata, scenario, and the events of the arbornav channels.
+//!
+//! Reads sequentially, so a file without a footer (a process killed mid-episode) gives every complete
+//! chunk; the first broken record ends the read with a note. Never panics on any input.
+
+use crate::RecordError;
+use crate::meta::{METADATA_NAME, RecordingMeta};
+use crate::timeline::timeline_line;
+use crate::topics::*;
+use arbornav_core::{NodeId, Primitive, SkillOutcome, TaskSpec, WorldSnapshot};
+use arbornav_llm::{ChatRequest, ChatResponse};
+use arbornav_planner::{EpisodeEvent, EpisodeSummary, LlmCallRecord, LogLevel, TimedEvent};
+use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One executed primitive as recorded on `/primitives`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExecutedPrimitive {
+    pub time_s: f64,
+    pub step: u32,
+    pub node: Option<NodeId>,
+    pub primitive: Primitive,
+    pub outcome: SkillOutcome,
+    pub world: Option<WorldSnapshot>,
+}
+
+/// An episode as read back from its recording.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedEpisode {
+    /// The metadata, with `scenario_text` from the attachment.
+    pub meta: RecordingMeta,
+    /// The episode's events in recorded order, rebuilt from the arbornav channels (`/log` gives the
+    /// planner's `Log` events at nanosecond precision; the recorder's own timeline lines are not events).
+    pub events: Vec<TimedEvent>,
+    /// Every language-model call, in order.
+    pub llm_calls: Vec<LlmCallRecord>,
+    /// Every executed primitive with its outcome, in order.
+    pub primitives: Vec<ExecutedPrimitive>,
+    /// The result, `None` if the episode did not finish (or the file was cut before it).
+    pub summary: Option<EpisodeSummary>,
+    /// Messages read per topic.
+    pub message_counts: BTreeMap<String, u64>,
+    /// The file had no footer or ended in a broken record: only its complete chunks were read.
+    pub truncated: bool,
+    /// What was skipped or odd (a message that did not decode, where the file broke off).
+    pub notes: Vec<String>,
+}
+
+impl RecordedEpisode {
+    /// The task of the episode, from its `started` event.
+    pub fn task(&self) -> Option<&TaskSpec> {
+        self.events.iter().find_map(|e| match &e.event {
+            EpisodeEvent::Started { task, .. } => Some(task),
+            _ => None,
+        })
+    }
+
+    /// (request, response) of every call that got an answer, in call order: what a replay model needs
+    /// to answer the planner the same way again. Failed calls have no response and are left out (a replay
+    /// without an answer for a request fails, as the original call did).
+    pub fn replay_pairs(&self) -> Vec<(ChatRequest, ChatResponse)> {
+        self.llm_calls
+            .iter()
+            .filter_map(|c| c.response.as_ref().map(|r| (c.request.clone(), r.clone())))
+            .collect()
+    }
+
+    /// One line per event ("    3.20 s  step 2 push_to red_box -> ...: ok, ..."), then one per note.
+    pub fn timeline(&self) -> Vec<String> {
+        let mut lines: Vec<String> = self.events.iter().map(timeline_line).collect();
+        if self.truncated {
+            lines.push("(recording truncated: the episode's end is missing)".to_string());
+        }
+        lines.extend(self.notes.iter().map(|n| format!("note: {n}")));
+        lines
+    }
+}
+
+/// Reads an episode recording. A truncated file is read up to its last complete chunk (`truncated` set).
+///
+/// Fails if the file cannot be read, is not MCAP, or has no `arbornav` metadata.
+pub fn read_episode(path: impl AsRef<Path>) -> Result<RecordedEpisode, RecordError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+        action: "read",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    read_episode_bytes(&bytes, path)
+}
+
+/// [`read_episode`] from bytes in memory; `path` only names the source in errors.
+pub fn read_episode_bytes(
+    bytes: &[u8],
+    path: impl AsRef<Path>,
+) -> Result<RecordedEpisode, RecordError> {
+    let path = path.as_ref().to_path_buf();
+    let mut scan = Scan::default();
+    // Decompressed chunks may be larger than the file; a corrupt size must not allocate without bound.
+    let limit = bytes.len().saturating_mul(64).max(64 << 20);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(limit),
+    );
+    let mut rest = bytes;
+    let mut broke: Option<String> = None;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(rest.len());
+                let (head, tail) = rest.split_at(n);
+                reader.insert(n).copy_from_slice(head);
+                reader.notify_read(n);
+                rest = tail;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                match mcap::parse_record(opcode, data) {
+                    Ok(record) => scan.record(record),
+                    Err(e) => {
+                        broke = Some(format!(
+                            "record with opcode {opcode:#04x} does not parse: {e}"
+                        ));
+                        break;
+                    }
+                }
+            }
+            Err(e) => {
+                broke = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    let offset = bytes.len() - rest.len();
+    if !scan.header_seen {
+        let reason = broke.unwrap_or_else(|| "no header record".to_string());
+        return Err(RecordError::NotMcap { path, reason });
+    }
+    let truncated = !scan.footer_seen;
+    if let Some(why) = &broke {
+        scan.notes.push(format!(
+            "reading stopped near byte {offset} of {}: {why}",
+            bytes.len()
+        ));
+    } else if truncated {
+        scan.notes
+            .push("the file ends without a footer".to_string());
+    }
+    scan.finish(path, truncated)
+}
+
+#[derive(Default)]
+struct Scan {
+    header_seen: bool,
+    footer_seen: bool,
+    channels: BTreeMap<u16, String>,
+    metadata: Option<BTreeMap<String, String>>,
+    attachments: Vec<(String, Vec<u8>)>,
+    events: Vec<TimedEvent>,
+    counts: BTreeMap<String, u64>,
+    notes: Vec<String>,
+}
+
+/// The `event` tag of the events each arbornav JSON topic carries.
+fn tag_of(topic: &str) -> Option<&'static str> {
+    Some(match topic {
+        TOPIC_TASK => "started",
+        TOPIC_BELIEFS_JSON => "observed",
+        TOPIC_LLM => "llm_call",
+        TOPIC_TREE => "tree",
+        TOPIC_ADVISOR => "advice",
+        TOPIC_ARBORIST => "arborist",
+        TOPIC_REPLANS => "replanned",
+        TOPIC_PRIMITIVES => "executed",
+        TOPIC_SUMMARY => "finished",
+        _ => return None,
+    })
+}
+
+impl Scan {
+    fn record(&mut self, record: Record<'_>) {
+        match record {
+            Record::Header(_) => self.header_seen = true,
+            Record::Footer(_) => self.footer_seen = true,
+            Record::Channel(c) => {
+                self.channels.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) if m.name == METADATA_NAME => self.metadata = Some(m.metadata),
+            Record::Attachment { header, data, .. } => {
+                self.attachments.push((header.name, data.into_owned()))
+            }
+            Record::Message { header, data } => {
+                let Some(topic) = self.channels.get(&header.channel_id).cloned() else {
+                    self.notes.push(format!(
+                        "a message names unknown channel {}",
+                        header.channel_id
+                    ));
+                    return;
+                };
+                let n = self.counts.entry(topic.clone()).or_insert(0);
+                *n += 1;
+                let index = *n;
+                if let Some(tag) = tag_of(&topic) {
+                    match decode_json_event(&data, tag) {
+                        Ok(event) => self.events.push(event),
+                        Err(e) => self
+                            .notes
+                            .push(format!("{topic} message {index} skipped: {e}")),
+                    }
+                } else if topic == TOPIC_LOG {
+                    match decode_log(&data, header.log_time) {
+                        Ok(Some(event)) => self.events.push(event),
+                        Ok(None) => {}
+                        Err(e) => self
+                            .notes
+                            .push(format!("{topic} message {index} skipped: {e}")),
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn finish(mut self, path: PathBuf, truncated: bool) -> Result<RecordedEpisode, RecordError> {
+        let Some(metadata) = self.metadata.take() else {
+            return Err(RecordError::NotAnEpisode {
+                path,
+                reason: format!("no `{METADATA_NAME}` metadata record"),
+            });
+        };
+        let mut meta = RecordingMeta::from_metadata(&metadata)
+            .map_err(|reason| RecordError::NotAnEpisode { path, reason })?;
+        let attachment = match &meta.scenario_file_name {
+            Some(name) => self.attachments.iter().find(|(n, _)| n == name),
+            None => self.attachments.first(),
+        };
+        if let Some((name, data)) = attachment {
+            match String::from_utf8(data.clone()) {
+                Ok(text) => {
+                    meta.scenario_file_name = Some(name.clone());
+                    meta.scenario_text = Some(text);
+                }
+                Err(_) => self
+                    .notes
+                    .push(format!("attachment {name} is not UTF-8 text")),
+            }
+        }
+        let mut llm_calls = Vec::new();
+        let mut primitives = Vec::new();
+        let mut summary = None;
+        for e in &self.events {
+            match &e.event {
+                EpisodeEvent::LlmCall(c) => llm_calls.push(c.clone()),
+                EpisodeEvent::Executed {
+                    step,
+                    node,
+                    primitive,
+                    outcome,
+                    world,
+                } => primitives.push(ExecutedPrimitive {
+                    time_s: e.time_s,
+                    step: *step,
+                    node: *node,
+                    primitive: primitive.clone(),
+                    outcome: outcome.clone(),
+                    world: world.clone(),
+                }),
+                EpisodeEvent::Finished(s) => summary = Some(s.clone()),
+                _ => {}
+            }
+        }
+        Ok(RecordedEpisode {
+            meta,
+            events: self.events,
+            llm_calls,
+            primitives,
+            summary,
+            message_counts: self.counts,
+            truncated,
+            notes: self.notes,
+        })
+    }
+}
+
+fn decode_json_event(data: &[u8], tag: &str) -> Result<TimedEvent, String> {
+    let mut value: Value = serde_json::from_slice(data).map_err(|e| format!("not JSON: {e}"))?;
+    let Value::Object(map) = &mut value else {
+        return Err("not a JSON object".to_string());
+    };
+    let time_s = map
+        .remove("time_s")
+        .and_then(|t| t.as_f64())
+        .ok_or("no numeric `time_s`")?;
+    map.insert("event".to_string(), Value::from(tag));
+    let event: EpisodeEvent =
+        serde_json::from_value(value).map_err(|e| format!("not a `{tag}` event: {e}"))?;
+    Ok(TimedEvent { time_s, event })
+}
+
+/// The planner's log lines (not the recorder's timeline lines) become `Log` events again.
+fn decode_log(data: &[u8], log_time_ns: u64) -> Result<Option<TimedEvent>, String> {
+    use foxglove::messages::{Log, log::Level};
+    let log =
+        <Log as prost::Message>::decode(data).map_err(|e| format!("not a foxglove.Log: {e}"))?;
+    if log.name != LOG_NAME_PLANNER {
+        return Ok(None);
+    }
+    let level = match Level::try_from(log.level) {
+        Ok(Level::Debug) => LogLevel::Debug,
+        Ok(Level::Warning) => LogLevel::Warning,
+        Ok(Level::Error | Level::Fatal) => LogLevel::Error,
+        _ => LogLevel::Info,
+    };
+    Ok(Some(TimedEvent {
+        time_s: log_time_ns as f64 / 1e9,
+        event: EpisodeEvent::Log {
+            level,
+            message: log.message,
+        },
+    }))
+}

@@ -1,0 +1,557 @@
+//! A synthetic but realistic episode trace, built by hand from the core types (no simulator, no planner),
+//! and the per-topic message counts the recording of it must have, derived from the trace alone.
+
+#![allow(dead_code, clippy::unwrap_used)]
+
+use arbornav_core::{
+    BodySnapshot, FailureReason, Movability, NodeId, ObjectKind, Observation, PerceivedObject,
+    Primitive, Rect, RobotSpec, RobotState, Side, SkillOutcome, Target, TaskSpec, Vec2, Vec3,
+    WorldSnapshot,
+};
+use arbornav_llm::{BackendInfo, ChatRequest, ChatResponse, Message, Usage, UsageSource};
+use arbornav_planner::{
+    AdvisorDecision, ArboristEdit, Branch, Cognition, EpisodeEvent, EpisodeSummary, LlmCallRecord,
+    LogLevel, Method, NodeSnapshot, NodeStatus, RoleStats, TimedEvent, TreeSnapshot,
+};
+use arbornav_record::RecordingMeta;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Duration;
+
+pub const SCENARIO_TOML: &str = "name = \"S1\"\ninstruction = \"Stand on the platform\"\n\n[[object]]\nid = \"platform\"\nkind = \"platform\"\n";
+
+pub fn backend() -> BackendInfo {
+    BackendInfo {
+        backend: "offline".into(),
+        model: "arbornav-offline-1".into(),
+        endpoint: None,
+    }
+}
+
+pub fn meta() -> RecordingMeta {
+    RecordingMeta::new("S1", Method::Tree, 3, &backend())
+        .with_scenario_file("S1.toml", SCENARIO_TOML)
+        .with_version("arbornav", "0.1.0")
+}
+
+/// A fresh path in the test's scratch folder (the file does not exist).
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("arbornav-record-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}-{}.mcap", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+pub fn task() -> TaskSpec {
+    TaskSpec {
+        name: "S1".into(),
+        instruction: "Stand on the platform".into(),
+        goal_object: "platform".into(),
+        bounds: Rect {
+            min: Vec2::new(-1.0, -2.0),
+            max: Vec2::new(6.0, 2.0),
+        },
+        area: vec![
+            Vec2::new(-1.0, -2.0),
+            Vec2::new(6.0, -2.0),
+            Vec2::new(6.0, 2.0),
+            Vec2::new(-1.0, 2.0),
+        ],
+        robot: RobotSpec::default(),
+        max_primitives: 10,
+    }
+}
+
+fn body(id: &str, kind: ObjectKind, colour: &str, size: Vec3, center: Vec3) -> BodySnapshot {
+    BodySnapshot {
+        id: id.into(),
+        kind,
+        colour: colour.into(),
+        size_m: size,
+        center_m: center,
+        yaw_rad: 0.0,
+    }
+}
+
+pub fn world(time_s: f64, robot: Vec3, red_box_x: f64) -> WorldSnapshot {
+    WorldSnapshot {
+        time_s,
+        robot_center_m: robot,
+        robot_yaw_rad: 0.0,
+        bodies: vec![
+            body(
+                "blue_box",
+                ObjectKind::Box,
+                "blue",
+                Vec3::new(0.5, 0.5, 0.21),
+                Vec3::new(1.5, 1.2, 0.105),
+            ),
+            body(
+                "platform",
+                ObjectKind::Platform,
+                "grey",
+                Vec3::new(1.0, 1.0, 0.4),
+                Vec3::new(4.5, 0.0, 0.2),
+            ),
+            body(
+                "red_box",
+                ObjectKind::Box,
+                "red",
+                Vec3::new(0.5, 0.5, 0.18),
+                Vec3::new(red_box_x, 0.0, 0.09),
+            ),
+            body(
+                "wall",
+                ObjectKind::Wall,
+                "grey",
+                Vec3::new(0.2, 1.5, 1.0),
+                Vec3::new(3.0, -1.2, 0.5),
+            ),
+        ],
+    }
+}
+
+fn perceived(
+    id: &str,
+    kind: ObjectKind,
+    colour: &str,
+    size: Vec3,
+    pos: Vec3,
+    movable: Movability,
+    step: u32,
+) -> PerceivedObject {
+    PerceivedObject {
+        id: id.into(),
+        kind,
+        colour: colour.into(),
+        size_m: size,
+        position_m: pos,
+        size_sigma_m: 0.02,
+        movable,
+        visible: step.is_multiple_of(2) || id != "blue_box",
+        last_seen_step: step,
+    }
+}
+
+pub fn observation(
+    step: u32,
+    time_s: f64,
+    robot: Vec3,
+    movable_red: Movability,
+    new: &[&str],
+) -> Observation {
+    Observation {
+        step,
+        time_s,
+        robot: RobotState {
+            position_m: robot,
+            yaw_rad: 0.0,
+            standing_on: None,
+        },
+        objects: vec![
+            perceived(
+                "blue_box",
+                ObjectKind::Box,
+                "blue",
+                Vec3::new(0.52, 0.49, 0.2),
+                Vec3::new(1.5, 1.2, 0.0),
+                Movability::Unknown,
+                step,
+            ),
+            perceived(
+                "platform",
+                ObjectKind::Platform,
+                "grey",
+                Vec3::new(1.0, 1.0, 0.41),
+                Vec3::new(4.5, 0.0, 0.0),
+                Movability::Immovable,
+                step,
+            ),
+            perceived(
+                "red_box",
+                ObjectKind::Box,
+                "red",
+                Vec3::new(0.5, 0.5, 0.18),
+                Vec3::new(2.0, 0.0, 0.0),
+                movable_red,
+                step,
+            ),
+        ],
+        new_objects: new.iter().map(|s| (*s).into()).collect(),
+        revised_objects: vec![],
+    }
+}
+
+pub fn llm(role: &str, answer: &str, ok: bool, ms: u64) -> LlmCallRecord {
+    let request = ChatRequest::new(vec![
+        Message::system(format!("You are the {role} of a quadruped robot planner.")),
+        Message::user(format!(
+            "Scene: red_box, blue_box, platform. Answer as {role} JSON."
+        )),
+    ])
+    .with_schema(
+        role,
+        serde_json::json!({"type": "object", "properties": {"plans": {"type": "array"}}}),
+    )
+    .with_temperature(0.0)
+    .with_seed(3)
+    .with_max_tokens(512)
+    .with_label(role);
+    let response = ok.then(|| ChatResponse {
+        text: answer.to_string(),
+        json: serde_json::from_str(answer).ok(),
+        usage: Usage {
+            prompt_tokens: 800,
+            cached_prompt_tokens: 0,
+            completion_tokens: 60,
+            source: UsageSource::Reported,
+        },
+        model: "arbornav-offline-1".into(),
+        latency: Duration::from_millis(ms),
+        attempts: 1,
+    });
+    LlmCallRecord {
+        role: role.into(),
+        request,
+        response,
+        error: (!ok).then(|| "HTTP 503 Service Unavailable after 3 attempts".to_string()),
+        cost_usd: if ok { 0.0031 } else { 0.0 },
+    }
+}
+
+fn node(
+    id: u32,
+    parent: Option<u32>,
+    p: Option<Primitive>,
+    status: NodeStatus,
+    q: f64,
+) -> NodeSnapshot {
+    NodeSnapshot {
+        id: NodeId(id),
+        parent: parent.map(NodeId),
+        primitive: p,
+        status,
+        r: 0.5,
+        q,
+        executable: true,
+        terminal: id == 4,
+    }
+}
+
+pub fn tree(reason: &str, current: u32, executed: u32) -> TreeSnapshot {
+    let st = |id: u32| {
+        if id <= executed {
+            NodeStatus::Executed
+        } else {
+            NodeStatus::Pending
+        }
+    };
+    TreeSnapshot {
+        nodes: vec![
+            node(0, None, None, NodeStatus::Executed, 2.0),
+            node(
+                1,
+                Some(0),
+                Some(Primitive::push_to(
+                    "red_box",
+                    Target::beside("platform", Side::West),
+                )),
+                st(1),
+                1.5,
+            ),
+            node(
+                2,
+                Some(1),
+                Some(Primitive::walk_to(Target::beside("red_box", Side::West))),
+                st(2),
+                1.0,
+            ),
+            node(
+                3,
+                Some(2),
+                Some(Primitive::climb_onto("red_box")),
+                st(3),
+                0.75,
+            ),
+            node(
+                4,
+                Some(3),
+                Some(Primitive::climb_onto("platform")),
+                st(4),
+                0.5,
+            ),
+        ],
+        current: NodeId(current),
+        selected: ((current + 1)..=4).map(NodeId).collect(),
+        reason: reason.into(),
+    }
+}
+
+/// About 60 events of a tree-method episode on S1: a proposal, an evaluation, a failed LLM call, a failed
+/// push, advisor and arborist, a replan, and success on the platform. Times are multiples of 1/4 s, so
+/// that they survive the nanosecond log times exactly.
+pub fn trace() -> Vec<TimedEvent> {
+    let mut ev = Vec::new();
+    let mut push = |t: f64, e: EpisodeEvent| {
+        ev.push(TimedEvent {
+            time_s: t,
+            event: e,
+        })
+    };
+    let ground = |x: f64| Vec3::new(x, 0.0, 0.0);
+    let centre = |x: f64, level: f64| Vec3::new(x, 0.0, level + 0.2);
+    push(
+        0.0,
+        EpisodeEvent::Started {
+            task: task(),
+            method: Method::Tree,
+            seed: 3,
+            backend: backend(),
+        },
+    );
+    push(
+        0.0,
+        EpisodeEvent::Log {
+            level: LogLevel::Info,
+            message: "planning with the tree method".into(),
+        },
+    );
+    push(
+        0.0,
+        EpisodeEvent::Observed {
+            observation: observation(
+                0,
+                0.0,
+                ground(0.0),
+                Movability::Unknown,
+                &["blue_box", "platform", "red_box"],
+            ),
+            world: Some(world(0.0, centre(0.0, 0.0), 2.0)),
+        },
+    );
+    push(
+        0.0,
+        EpisodeEvent::LlmCall(llm(
+            "proposer",
+            r#"{"plans":[["push_to red_box"]]}"#,
+            true,
+            1250,
+        )),
+    );
+    push(0.0, EpisodeEvent::Tree(tree("proposed", 0, 0)));
+    push(
+        0.0,
+        EpisodeEvent::LlmCall(llm("evaluator", r#"{"scores":[0.5]}"#, true, 500)),
+    );
+    push(0.0, EpisodeEvent::Tree(tree("evaluated", 0, 0)));
+    let steps: [(u32, Primitive, Option<FailureReason>, f64); 6] = [
+        (
+            1,
+            Primitive::walk_to(Target::beside("red_box", Side::West)),
+            None,
+            1.0,
+        ),
+        (
+            2,
+            Primitive::push_to("blue_box", Target::beside("platform", Side::West)),
+            Some(FailureReason::Immovable),
+            1.0,
+        ),
+        (
+            3,
+            Primitive::push_to("red_box", Target::beside("platform", Side::West)),
+            None,
+            3.0,
+        ),
+        (
+            4,
+            Primitive::walk_to(Target::beside("red_box", Side::West)),
+            None,
+            3.0,
+        ),
+        (5, Primitive::climb_onto("red_box"), None, 3.5),
+        (6, Primitive::climb_onto("platform"), None, 4.5),
+    ];
+    let mut t = 0.0;
+    for (step, primitive, failure, robot_x) in steps {
+        t += 2.5;
+        let red_x = if step >= 3 { 3.75 } else { 2.0 };
+        let level = match step {
+            5 => 0.18,
+            6 => 0.4,
+            _ => 0.0,
+        };
+        let outcome = match failure {
+            None => SkillOutcome::succeeded(format!("{primitive} done"), 2.5),
+            Some(f) => SkillOutcome::failed(f, "blue_box did not move", 2.5),
+        };
+        // One executed primitive without ground truth, as an environment without snapshots gives.
+        let world_now = (step != 4).then(|| world(t, centre(robot_x, level), red_x));
+        push(
+            t,
+            EpisodeEvent::Executed {
+                step,
+                node: Some(NodeId(step.min(4))),
+                primitive,
+                outcome: outcome.clone(),
+                world: world_now,
+            },
+        );
+        push(
+            t,
+            EpisodeEvent::Tree(tree(
+                &format!("executed n{}", step.min(4)),
+                step.min(4),
+                step.min(4),
+            )),
+        );
+        let red = if step >= 3 {
+            Movability::Movable
+        } else {
+            Movability::Unknown
+        };
+        let world_obs = (step != 5).then(|| world(t, centre(robot_x, level), red_x));
+        push(
+            t,
+            EpisodeEvent::Observed {
+                observation: observation(step, t, Vec3::new(robot_x, 0.0, level), red, &[]),
+                world: world_obs,
+            },
+        );
+        let cognition = if failure.is_some() {
+            Cognition::Failure
+        } else {
+            Cognition::None
+        };
+        push(
+            t,
+            EpisodeEvent::LlmCall(llm("advisor", r#"{"replan":false}"#, step != 4, 250)),
+        );
+        push(
+            t,
+            EpisodeEvent::Advice(AdvisorDecision {
+                step,
+                cognition,
+                replan: failure.is_some(),
+                suggestion: if failure.is_some() {
+                    "push the red box instead".into()
+                } else {
+                    String::new()
+                },
+            }),
+        );
+        if failure.is_some() {
+            push(
+                t,
+                EpisodeEvent::LlmCall(llm("arborist", r#"{"prune":[1]}"#, true, 750)),
+            );
+            push(
+                t,
+                EpisodeEvent::Arborist(ArboristEdit {
+                    prune: vec![NodeId(1)],
+                    add: vec![Branch {
+                        parent: NodeId(0),
+                        primitives: vec![Primitive::push_to(
+                            "red_box",
+                            Target::beside("platform", Side::West),
+                        )],
+                    }],
+                    rejected: vec!["node n9 does not exist".into()],
+                }),
+            );
+            push(t, EpisodeEvent::Tree(tree("arborist", 1, 1)));
+            push(
+                t,
+                EpisodeEvent::Replanned {
+                    step,
+                    reason: "blue_box is immovable".into(),
+                },
+            );
+            push(
+                t,
+                EpisodeEvent::Log {
+                    level: LogLevel::Warning,
+                    message: "blue_box is immovable".into(),
+                },
+            );
+        }
+    }
+    let mut roles = BTreeMap::new();
+    roles.insert(
+        "advisor".to_string(),
+        RoleStats {
+            calls: 6,
+            prompt_tokens: 4000,
+            completion_tokens: 300,
+            cost_usd: 0.0155,
+            invalid_answers: 0,
+        },
+    );
+    roles.insert(
+        "proposer".to_string(),
+        RoleStats {
+            calls: 1,
+            prompt_tokens: 800,
+            completion_tokens: 60,
+            cost_usd: 0.0031,
+            invalid_answers: 1,
+        },
+    );
+    push(
+        t,
+        EpisodeEvent::Finished(EpisodeSummary {
+            scenario: "S1".into(),
+            method: Method::Tree,
+            seed: 3,
+            success: true,
+            plan_length: 6,
+            replans: 1,
+            roles,
+            cost_usd: 0.0248,
+            sim_time_s: t,
+            wall_time_s: 4.25,
+            end_reason: "goal reached".into(),
+        }),
+    );
+    ev
+}
+
+/// The messages per topic a recording of `trace` must hold, by the rules of docs/recording.md.
+pub fn expected_counts(trace: &[TimedEvent]) -> BTreeMap<String, u64> {
+    let mut c: BTreeMap<String, u64> = BTreeMap::new();
+    let mut add = |topic: &str| *c.entry(topic.to_string()).or_insert(0) += 1;
+    for e in trace {
+        match &e.event {
+            EpisodeEvent::Started { .. } => {
+                add("/task");
+                add("/scene");
+            }
+            EpisodeEvent::Observed { .. } => {
+                for t in ["/beliefs/json", "/beliefs", "/scene", "/tf", "/robot/pose"] {
+                    add(t);
+                }
+            }
+            EpisodeEvent::LlmCall(_) => add("/llm"),
+            EpisodeEvent::Tree(_) => add("/tree"),
+            EpisodeEvent::Advice(_) => add("/advisor"),
+            EpisodeEvent::Arborist(_) => add("/arborist"),
+            EpisodeEvent::Replanned { .. } => add("/replans"),
+            EpisodeEvent::Executed { world, .. } => {
+                add("/primitives");
+                if world.is_some() {
+                    for t in ["/scene", "/tf", "/robot/pose"] {
+                        add(t);
+                    }
+                }
+            }
+            EpisodeEvent::Log { .. } => {}
+            EpisodeEvent::Finished(_) => add("/summary"),
+        }
+        // Every event but the tree gives one /log line (the planner's own or a timeline line).
+        if !matches!(e.event, EpisodeEvent::Tree(_)) {
+            add("/log");
+        }
+    }
+    c
+}
