@@ -67,3 +67,11 @@ pub use model::{
 pub use pricing::{DEFAULT_PRICING_MODEL, DEFAULT_PRICING_TOML, ModelPrice, Pricing};
 pub use schema::{extract_json, validate as validate_json};
 pub use tokens::{count_chat_tokens, count_tokens, tokenizer_name};
+
+#[cfg(feature = "http")]
+mod http;
+#[cfg(feature = "http")]
+pub use http::{
+    ApiKey, DEFAULT_BASE_URL, ENV_API_KEY, ENV_BASE_URL, ENV_MODEL, EndpointLimits, OpenAiConfig,
+    OpenAiModel, RetryPolicy, StructuredMode, StructuredPolicy,
+};
