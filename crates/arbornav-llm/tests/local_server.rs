@@ -4,7 +4,7 @@
 //!
 //! - `live_*` need `ARBORNAV_LOCAL_LLM_URL` (the server's base URL). Without it they skip with a message,
 //!   except under `CI=true`, where a missing URL is a failure.
-//! - `live_record_cassette` records a cassette and the live answers into `ARBORNAV_LLM_ARTIFACTS`.
+//! - `live_2_record_cassette` records a cassette and the live answers into `ARBORNAV_LLM_ARTIFACTS`.
 //! - `replay_recorded_cassette` (run after the server is stopped) replays that cassette and checks that
 //!   every answer is identical to the live one.
 #![cfg(feature = "http")]
@@ -126,12 +126,14 @@ fn requests() -> Vec<ChatRequest> {
 
 #[tokio::test]
 #[ignore = "needs a local LLM server: bash scripts/ci-llm.sh"]
-async fn live_structured_output_usage_and_fallback() {
-    let Some(url) = server_url("live_structured_output_usage_and_fallback") else {
+async fn live_1_structured_output_usage_and_fallback() {
+    let Some(url) = server_url("live_1_structured_output_usage_and_fallback") else {
         return;
     };
     let model = client(&url, StructuredPolicy::Auto);
     let request = requests().remove(0);
+    // Tests run in name order under --test-threads 1, so this one normally meets the endpoint first.
+    let mode_before = model.current_mode();
     let start = Instant::now();
     let r = model.complete(&request).await.unwrap();
     let first_latency = start.elapsed();
@@ -163,7 +165,9 @@ async fn live_structured_output_usage_and_fallback() {
         StructuredMode::JsonSchema,
         "expected the server to refuse json_schema"
     );
-    assert!(r.attempts >= 2, "the refusal costs one attempt");
+    if mode_before == StructuredMode::JsonSchema {
+        assert!(r.attempts >= 2, "the refusal costs one attempt");
+    }
 
     // The learned mode is used directly by the next call.
     let again = model.complete(&requests().remove(1)).await.unwrap();
@@ -173,7 +177,10 @@ async fn live_structured_output_usage_and_fallback() {
     // Plain text, no schema.
     let text = model.complete(&requests().remove(2)).await.unwrap();
     // A 270M base model may end its turn at once: the text may be empty, the accounting may not.
-    assert!(text.json.is_none() && text.usage.prompt_tokens > 0, "{text:?}");
+    assert!(
+        text.json.is_none() && text.usage.prompt_tokens > 0,
+        "{text:?}"
+    );
     eprintln!("plain text answer: {:?}", text.text);
     assert!(text.usage.completion_tokens <= 16 + 1, "{:?}", text.usage);
 
@@ -199,11 +206,11 @@ async fn live_structured_output_usage_and_fallback() {
 
 #[tokio::test]
 #[ignore = "needs a local LLM server: bash scripts/ci-llm.sh"]
-async fn live_record_cassette() {
-    let Some(url) = server_url("live_record_cassette") else {
+async fn live_2_record_cassette() {
+    let Some(url) = server_url("live_2_record_cassette") else {
         return;
     };
-    let Some(dir) = artifacts_dir("live_record_cassette") else {
+    let Some(dir) = artifacts_dir("live_2_record_cassette") else {
         return;
     };
     std::fs::create_dir_all(&dir).unwrap();
@@ -244,7 +251,7 @@ async fn live_record_cassette() {
 }
 
 #[tokio::test]
-#[ignore = "replays what live_record_cassette recorded: bash scripts/ci-llm.sh"]
+#[ignore = "replays what live_2_record_cassette recorded: bash scripts/ci-llm.sh"]
 async fn replay_recorded_cassette() {
     let Some(dir) = artifacts_dir("replay_recorded_cassette") else {
         return;
@@ -253,7 +260,7 @@ async fn replay_recorded_cassette() {
     let live: Vec<(ChatRequest, ChatResponse)> = match std::fs::read_to_string(&live_path) {
         Ok(text) => serde_json::from_str(&text).unwrap(),
         Err(e) if in_ci() => panic!(
-            "{}: {e}; live_record_cassette must run first",
+            "{}: {e}; live_2_record_cassette must run first",
             live_path.display()
         ),
         Err(e) => {
