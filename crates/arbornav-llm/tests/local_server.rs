@@ -224,6 +224,11 @@ async fn live_2_record_cassette() {
         let cost = ledger
             .record(&label, &response, "gpt-4o-2024-05-13")
             .unwrap();
+        // By hand: $5 per million prompt tokens, $15 per million completion tokens.
+        let by_hand = (f64::from(response.usage.prompt_tokens) * 5.0
+            + f64::from(response.usage.completion_tokens) * 15.0)
+            / 1e6;
+        assert!((cost - by_hand).abs() < 1e-12, "{cost} vs {by_hand}");
         eprintln!(
             "recorded {label}: {:.2} s, {:?}, priced as gpt-4o-2024-05-13: {cost:.6} USD",
             response.latency.as_secs_f64(),
