@@ -25,8 +25,13 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 5] =
-        [Method::WithoutReplan, Method::StepBased, Method::FailureBased, Method::CognitionBased, Method::Tree];
+    pub const ALL: [Method; 5] = [
+        Method::WithoutReplan,
+        Method::StepBased,
+        Method::FailureBased,
+        Method::CognitionBased,
+        Method::Tree,
+    ];
 
     /// Short name used on the command line and in files.
     pub fn as_str(self) -> &'static str {
@@ -60,12 +65,15 @@ impl std::fmt::Display for Method {
 impl std::str::FromStr for Method {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Method::ALL.into_iter().find(|m| m.as_str() == s || (s == "ours" && *m == Method::Tree)).ok_or_else(|| {
-            format!(
-                "unknown method `{s}` (expected one of: {})",
-                Method::ALL.map(|m| m.as_str()).join(", ")
-            )
-        })
+        Method::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s || (s == "ours" && *m == Method::Tree))
+            .ok_or_else(|| {
+                format!(
+                    "unknown method `{s}` (expected one of: {})",
+                    Method::ALL.map(|m| m.as_str()).join(", ")
+                )
+            })
     }
 }
 
@@ -193,15 +201,35 @@ pub struct EpisodeSummary {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum EpisodeEvent {
-    Started { task: TaskSpec, method: Method, seed: u64, backend: BackendInfo },
-    Observed { observation: Observation, world: Option<WorldSnapshot> },
+    Started {
+        task: TaskSpec,
+        method: Method,
+        seed: u64,
+        backend: BackendInfo,
+    },
+    Observed {
+        observation: Observation,
+        world: Option<WorldSnapshot>,
+    },
     LlmCall(LlmCallRecord),
     Tree(TreeSnapshot),
     Advice(AdvisorDecision),
     Arborist(ArboristEdit),
-    Replanned { step: u32, reason: String },
-    Executed { step: u32, node: Option<NodeId>, primitive: Primitive, outcome: SkillOutcome, world: Option<WorldSnapshot> },
-    Log { level: LogLevel, message: String },
+    Replanned {
+        step: u32,
+        reason: String,
+    },
+    Executed {
+        step: u32,
+        node: Option<NodeId>,
+        primitive: Primitive,
+        outcome: SkillOutcome,
+        world: Option<WorldSnapshot>,
+    },
+    Log {
+        level: LogLevel,
+        message: String,
+    },
     Finished(EpisodeSummary),
 }
 

@@ -5,8 +5,8 @@
 //! whole contract between the planner and a model: a backend that answers from it alone cannot cheat.
 
 use arbornav_core::{
-    FailureReason, Movability, NodeId, ObjectId, ObjectKind, Observation, PerceivedObject, Primitive, Rect,
-    RobotSpec, RobotState, TaskSpec, Vec2, Vec3,
+    FailureReason, Movability, NodeId, ObjectId, ObjectKind, Observation, PerceivedObject,
+    Primitive, Rect, RobotSpec, RobotState, TaskSpec, Vec2, Vec3,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -21,20 +21,58 @@ fn is_false(b: &bool) -> bool {
     !*b
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// A number as short as JSON allows: whole numbers without ".0" (one token less each, and prompts are
+/// mostly numbers).
+fn num(v: f64) -> serde_json::Value {
+    if v.fract() == 0.0 && v.abs() < 1e12 {
+        serde_json::Value::from(v as i64)
+    } else {
+        serde_json::Value::from(v)
+    }
+}
+
+fn compact<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    num(*v).serialize(s)
+}
+
+fn compact_arr<S: serde::Serializer, const N: usize>(
+    v: &[f64; N],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    v.iter().map(|x| num(*x)).collect::<Vec<_>>().serialize(s)
+}
+
+fn compact_polygon<S: serde::Serializer>(v: &[[f64; 2]], s: S) -> Result<S::Ok, S::Error> {
+    v.iter()
+        .map(|[x, y]| [num(*x), num(*y)])
+        .collect::<Vec<_>>()
+        .serialize(s)
+}
+
 /// The robot: where it is and the limits that matter for planning.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotFacts {
     /// Footprint centre x, y and the height of the surface it stands on, metres.
+    #[serde(serialize_with = "compact_arr")]
     pub at_m: [f64; 3],
     /// The object it stands on, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub on: Option<ObjectId>,
     /// Length, width, height, metres.
+    #[serde(serialize_with = "compact_arr")]
     pub size_m: [f64; 3],
+    #[serde(serialize_with = "compact")]
     pub max_climb_m: f64,
     /// How far the robot may stand from an object's footprint to climb it, metres.
+    #[serde(serialize_with = "compact")]
     pub reach_m: f64,
+    #[serde(serialize_with = "compact")]
     pub walk_m_s: f64,
+    #[serde(serialize_with = "compact")]
     pub push_m_s: f64,
 }
 
@@ -43,14 +81,23 @@ pub struct RobotFacts {
 pub struct ObjectFacts {
     pub id: ObjectId,
     pub kind: ObjectKind,
+    /// Colour name; omitted when the id already starts with it ("red_box").
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub colour: String,
     /// Estimated extents x, y, z, metres.
+    #[serde(serialize_with = "compact_arr")]
     pub size_m: [f64; 3],
-    /// Estimated footprint centre x, y and base height z, metres.
-    pub at_m: [f64; 3],
-    pub movable: Movability,
+    /// Estimated footprint centre x, y, metres.
+    #[serde(serialize_with = "compact_arr")]
+    pub at_m: [f64; 2],
+    /// Height of the object's base above the ground, metres (omitted on the ground).
+    #[serde(default, skip_serializing_if = "is_zero", serialize_with = "compact")]
+    pub z_m: f64,
+    /// Boxes only (walls and the platform never move).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub movable: Option<Movability>,
     /// One standard deviation of the size estimate, metres (omitted when below 1 cm).
-    #[serde(default, skip_serializing_if = "is_small")]
+    #[serde(default, skip_serializing_if = "is_small", serialize_with = "compact")]
     pub sigma_m: f64,
 }
 
@@ -63,10 +110,9 @@ fn is_small(v: &f64) -> bool {
 pub struct SceneFacts {
     /// The object whose top is the goal.
     pub goal: ObjectId,
-    /// The feasible area, a polygon of x, y vertices, metres.
+    /// The feasible area, a polygon of x, y vertices, metres (the world bounds are its bounding box).
+    #[serde(serialize_with = "compact_polygon")]
     pub area_m: Vec<[f64; 2]>,
-    /// World bounds: min x, min y, max x, max y, metres.
-    pub bounds_m: [f64; 4],
     pub robot: RobotFacts,
     /// Every object seen so far, sorted by id.
     pub objects: Vec<ObjectFacts>,
@@ -75,13 +121,16 @@ pub struct SceneFacts {
 impl SceneFacts {
     /// The facts of an observation. `learned` overrides perceived movability where the episode has learned
     /// it by pushing (a failed push says immovable, a successful one movable).
-    pub fn new(task: &TaskSpec, obs: &Observation, learned: &BTreeMap<ObjectId, Movability>) -> Self {
+    pub fn new(
+        task: &TaskSpec,
+        obs: &Observation,
+        learned: &BTreeMap<ObjectId, Movability>,
+    ) -> Self {
         let r = &task.robot;
         let p = obs.robot.position_m;
         Self {
             goal: task.goal_object.clone(),
             area_m: task.area.iter().map(|v| [cm(v.x), cm(v.y)]).collect(),
-            bounds_m: [cm(task.bounds.min.x), cm(task.bounds.min.y), cm(task.bounds.max.x), cm(task.bounds.max.y)],
             robot: RobotFacts {
                 at_m: [cm(p.x), cm(p.y), cm(p.z)],
                 on: obs.robot.standing_on.clone(),
@@ -98,13 +147,20 @@ impl SceneFacts {
                     .map(|o| ObjectFacts {
                         id: o.id.clone(),
                         kind: o.kind,
-                        colour: o.colour.clone(),
-                        size_m: [cm(o.size_m.x), cm(o.size_m.y), cm(o.size_m.z)],
-                        at_m: [cm(o.position_m.x), cm(o.position_m.y), cm(o.position_m.z)],
-                        movable: match (o.movable, learned.get(&o.id)) {
-                            (Movability::Unknown, Some(m)) => *m,
-                            (m, _) => m,
+                        colour: if o.id.as_str().starts_with(o.colour.as_str()) {
+                            String::new()
+                        } else {
+                            o.colour.clone()
                         },
+                        size_m: [cm(o.size_m.x), cm(o.size_m.y), cm(o.size_m.z)],
+                        at_m: [cm(o.position_m.x), cm(o.position_m.y)],
+                        z_m: cm(o.position_m.z),
+                        movable: (o.kind == ObjectKind::Box).then(|| {
+                            match (o.movable, learned.get(&o.id)) {
+                                (Movability::Unknown, Some(m)) => *m,
+                                (m, _) => m,
+                            }
+                        }),
                         sigma_m: cm(o.size_sigma_m),
                     })
                     .collect();
@@ -126,12 +182,22 @@ impl SceneFacts {
     /// defaults of [`RobotSpec`]; they do not matter for planning.
     pub fn to_task(&self, max_primitives: u32) -> TaskSpec {
         let [l, w, h] = self.robot.size_m;
-        let [x0, y0, x1, y1] = self.bounds_m;
+        let xs = self.area_m.iter().map(|v| v[0]);
+        let ys = self.area_m.iter().map(|v| v[1]);
+        let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+            (a.min(y), b.max(y))
+        });
         TaskSpec {
             name: String::new(),
             instruction: String::new(),
             goal_object: self.goal.clone(),
-            bounds: Rect { min: Vec2::new(x0, y0), max: Vec2::new(x1, y1) },
+            bounds: Rect {
+                min: Vec2::new(x0, y0),
+                max: Vec2::new(x1, y1),
+            },
             area: self.area(),
             robot: RobotSpec {
                 length_m: l,
@@ -154,18 +220,34 @@ impl SceneFacts {
         Observation {
             step: 0,
             time_s: 0.0,
-            robot: RobotState { position_m: Vec3::new(x, y, z), yaw_rad: 0.0, standing_on: self.robot.on.clone() },
+            robot: RobotState {
+                position_m: Vec3::new(x, y, z),
+                yaw_rad: 0.0,
+                standing_on: self.robot.on.clone(),
+            },
             objects: self
                 .objects
                 .iter()
                 .map(|o| PerceivedObject {
                     id: o.id.clone(),
                     kind: o.kind,
-                    colour: o.colour.clone(),
+                    colour: if o.colour.is_empty() {
+                        o.id.as_str()
+                            .split('_')
+                            .next()
+                            .unwrap_or_default()
+                            .to_owned()
+                    } else {
+                        o.colour.clone()
+                    },
                     size_m: Vec3::new(o.size_m[0], o.size_m[1], o.size_m[2]),
-                    position_m: Vec3::new(o.at_m[0], o.at_m[1], o.at_m[2]),
+                    position_m: Vec3::new(o.at_m[0], o.at_m[1], o.z_m),
                     size_sigma_m: o.sigma_m,
-                    movable: o.movable,
+                    movable: o.movable.unwrap_or(if o.kind == ObjectKind::Box {
+                        Movability::Unknown
+                    } else {
+                        Movability::Immovable
+                    }),
                     visible: true,
                     last_seen_step: 0,
                 })
@@ -274,20 +356,24 @@ pub struct ArboristFacts {
 }
 
 /// The skill library as the proposer sees it, with the robot's limits filled in.
-pub(crate) fn skill_library(robot: &RobotSpec, skills: &[arbornav_core::SkillKind]) -> BTreeMap<String, String> {
+pub(crate) fn skill_library(
+    robot: &RobotSpec,
+    skills: &[arbornav_core::SkillKind],
+) -> BTreeMap<String, String> {
     use arbornav_core::SkillKind;
     skills
         .iter()
         .map(|s| {
             let text = match s {
-                SkillKind::WalkTo => "target; collision-free walk on the robot's current level".to_owned(),
-                SkillKind::PushTo => "object,target; a movable box on the robot's level, robot on the ground; \
-                                      the box's path and final spot must be free; robot ends behind the box"
+                SkillKind::WalkTo => "target; walks around obstacles on the current level".to_owned(),
+                SkillKind::PushTo => "object,target; movable box, robot on the ground, free path and spot; robot \
+                                      ends behind the box"
                     .to_owned(),
                 SkillKind::ClimbOnto => format!(
-                    "object; robot within {:.2} m of it, top 0 to {:.2} m above the robot's level, top at least \
-                     {:.2} m wide; never walls",
-                    robot.reach_m, robot.max_climb_m, robot.width_m
+                    "object; robot within {} m of it, rise 0..{} m, top at least {} m wide; not walls",
+                    num(cm(robot.reach_m)),
+                    num(cm(robot.max_climb_m)),
+                    num(cm(robot.width_m))
                 ),
             };
             (s.as_str().to_owned(), text)

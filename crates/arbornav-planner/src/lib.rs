@@ -10,8 +10,8 @@ mod tree;
 pub use error::PlannerError;
 pub use events::*;
 pub use facts::{
-    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ObjectFacts, ProposerFacts,
-    RobotFacts, SceneFacts,
+    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ObjectFacts,
+    ProposerFacts, RobotFacts, SceneFacts,
 };
 pub use offline::{OFFLINE_MODEL_ID, OfflineModel};
 pub use planner::{Planner, PlannerBuilder, PlannerConfig, ProposalMode};

@@ -23,15 +23,17 @@
 //! candidate primitives of [`shortest_plans`]. It exists so that the whole system runs offline and
 //! deterministically, and as a strong, cheap baseline for the planner's machinery.
 
-use crate::facts::{AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts};
+use crate::facts::{
+    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts,
+};
 use crate::roles::LlmRole;
 use arbornav_core::{
     FailureReason, ObjectId, Plan, Primitive, SceneModel, SearchLimits, Side, SkillKind, Target,
-    candidate_primitives, shortest_plans,
+    Vec2, candidate_primitives, point_in_polygon, shortest_plans,
 };
 use arbornav_llm::{
-    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, Usage, UsageSource, count_chat_tokens,
-    count_tokens,
+    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, Usage, UsageSource,
+    count_chat_tokens, count_tokens,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -62,7 +64,12 @@ impl OfflineModel {
     pub fn new() -> Self {
         Self {
             token_model: arbornav_llm::DEFAULT_PRICING_MODEL.to_owned(),
-            limits: SearchLimits { max_len: 10, max_plans: 8, max_expansions: 3_000, slack_len: 1 },
+            limits: SearchLimits {
+                max_len: 10,
+                max_plans: 8,
+                max_expansions: 3_000,
+                slack_len: 1,
+            },
             count_schema_tokens: true,
         }
     }
@@ -88,17 +95,29 @@ impl OfflineModel {
 
     /// Answers one request: the JSON answer for the role named by the request's schema.
     pub fn answer(&self, request: &ChatRequest) -> Result<Value, LlmError> {
-        let name = request.schema.as_ref().map(|s| s.name.as_str()).unwrap_or_default();
+        let name = request
+            .schema
+            .as_ref()
+            .map(|s| s.name.as_str())
+            .unwrap_or_default();
         let role = LlmRole::from_name(name).ok_or_else(|| {
-            LlmError::Other(format!("offline backend: unknown role {name:?} (schema name must be a planner role)"))
+            LlmError::Other(format!(
+                "offline backend: unknown role {name:?} (schema name must be a planner role)"
+            ))
         })?;
         let facts = request
             .messages
             .iter()
             .find(|m| m.role == Role::User)
             .map(|m| m.content.as_str())
-            .ok_or_else(|| LlmError::Other("offline backend: the request has no user message".into()))?;
-        let bad = |e: serde_json::Error| LlmError::Other(format!("offline backend: cannot read the {role} facts: {e}"));
+            .ok_or_else(|| {
+                LlmError::Other("offline backend: the request has no user message".into())
+            })?;
+        let bad = |e: serde_json::Error| {
+            LlmError::Other(format!(
+                "offline backend: cannot read the {role} facts: {e}"
+            ))
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(request.seed.unwrap_or(0));
         Ok(match role {
             LlmRole::Proposer => self.propose(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
@@ -113,19 +132,43 @@ impl OfflineModel {
     }
 
     fn limits(&self, max_steps: u32) -> SearchLimits {
-        SearchLimits { max_len: self.limits.max_len.min(max_steps as usize), ..self.limits.clone() }
+        SearchLimits {
+            max_len: self.limits.max_len.min(max_steps as usize),
+            ..self.limits.clone()
+        }
     }
 
     /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
-    fn plans(&self, belief: &SceneModel, goal: &ObjectId, max_steps: u32, failed: &[FailedFact]) -> Vec<Plan> {
-        let banned: BTreeSet<String> = failed.iter().filter(|f| f.here).map(|f| f.p.key()).collect();
-        let allowed = |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !banned.contains(&f.key()));
-        let found: Vec<Plan> =
-            shortest_plans(belief, goal, &self.limits(max_steps)).plans.into_iter().filter(allowed).collect();
+    fn plans(
+        &self,
+        belief: &SceneModel,
+        goal: &ObjectId,
+        max_steps: u32,
+        failed: &[FailedFact],
+    ) -> Vec<Plan> {
+        let banned: BTreeSet<String> = failed
+            .iter()
+            .filter(|f| f.here)
+            .map(|f| f.p.key())
+            .collect();
+        let allowed = |p: &Plan| {
+            !p.is_empty()
+                && p.primitives
+                    .first()
+                    .is_some_and(|f| !banned.contains(&f.key()))
+        };
+        let found: Vec<Plan> = shortest_plans(belief, goal, &self.limits(max_steps))
+            .plans
+            .into_iter()
+            .filter(allowed)
+            .collect();
         if !found.is_empty() {
             return found;
         }
-        explore(belief, goal).into_iter().filter(|p| allowed(p) && p.len() <= max_steps as usize).collect()
+        explore(belief, goal)
+            .into_iter()
+            .filter(|p| allowed(p) && p.len() <= max_steps as usize)
+            .collect()
     }
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
@@ -136,15 +179,17 @@ impl OfflineModel {
     }
 
     fn advise(&self, f: &AdvisorFacts) -> Value {
-        let answer = |cognition: &str, replan: bool, suggestion: String| {
-            json!({"cognition": cognition, "replan": replan, "suggestion": suggestion})
-        };
+        let answer = |cognition: &str, replan: bool, suggestion: String| json!({"cognition": cognition, "replan": replan, "suggestion": suggestion});
         if let Some(why) = f.last.failed {
             let suggestion = match (&f.last.p, why) {
                 (Primitive::PushTo { object, .. }, FailureReason::Immovable) => {
-                    format!("{object} is immovable: prune every branch that pushes it and plan with other boxes")
+                    format!(
+                        "{object} is immovable: prune every branch that pushes it and plan with other boxes"
+                    )
                 }
-                (p, why) => format!("{p} failed ({why}): prune the branches that need it and plan around it"),
+                (p, why) => format!(
+                    "{p} failed ({why}): prune the branches that need it and plan around it"
+                ),
             };
             return answer("failure", true, suggestion);
         }
@@ -152,36 +197,66 @@ impl OfflineModel {
         let (plan_works, plan_reaches) = run_plan(&belief, &f.plan, &f.scene.goal);
         if !f.new_objects.is_empty() {
             let names = join_ids(&f.new_objects);
-            let best = self.plans(&belief, &f.scene.goal, f.steps_left, &[]).into_iter().next();
-            let uses_new = |p: &Plan| p.primitives.iter().any(|s| s.objects().iter().any(|o| f.new_objects.contains(o)));
+            let best = self
+                .plans(&belief, &f.scene.goal, f.steps_left, &[])
+                .into_iter()
+                .next();
+            let uses_new = |p: &Plan| {
+                p.primitives
+                    .iter()
+                    .any(|s| s.objects().iter().any(|o| f.new_objects.contains(o)))
+            };
             return match best {
-                Some(b) if uses_new(&b) && (b.len() < f.plan.len() || !(plan_works && plan_reaches)) => answer(
-                    "new_object",
-                    true,
-                    format!("{names} is new: a plan using it takes {} steps instead of {}; add it", b.len(), f.plan.len()),
-                ),
+                Some(b)
+                    if uses_new(&b)
+                        && (b.len() < f.plan.len() || !(plan_works && plan_reaches)) =>
+                {
+                    answer(
+                        "new_object",
+                        true,
+                        format!(
+                            "{names} is new: a plan using it takes {} steps instead of {}; add it",
+                            b.len(),
+                            f.plan.len()
+                        ),
+                    )
+                }
                 _ if !plan_works => answer(
                     "new_object",
                     true,
                     format!("{names} is new and the rest of the plan no longer works: replan"),
                 ),
-                _ => answer("new_object", false, format!("{names} is new but does not shorten the plan")),
+                _ => answer(
+                    "new_object",
+                    false,
+                    format!("{names} is new but does not shorten the plan"),
+                ),
             };
         }
         if !f.revised.is_empty() {
             let names = join_ids(&f.revised);
             return if plan_works {
-                answer("revaluation", false, format!("{names} revised; the plan still works"))
+                answer(
+                    "revaluation",
+                    false,
+                    format!("{names} revised; the plan still works"),
+                )
             } else {
                 answer(
                     "revaluation",
                     true,
-                    format!("{names} revised: the rest of the plan is no longer feasible; prune it and replan"),
+                    format!(
+                        "{names} revised: the rest of the plan is no longer feasible; prune it and replan"
+                    ),
                 )
             };
         }
         if !plan_works || (!plan_reaches && !f.plan.is_empty()) {
-            return answer("revaluation", true, "the rest of the plan does not reach the goal: replan".into());
+            return answer(
+                "revaluation",
+                true,
+                "the rest of the plan does not reach the goal: replan".into(),
+            );
         }
         answer("none", false, "continue".into())
     }
@@ -237,7 +312,10 @@ impl OfflineModel {
 }
 
 fn join_ids(ids: &[ObjectId]) -> String {
-    ids.iter().map(ObjectId::as_str).collect::<Vec<_>>().join(", ")
+    ids.iter()
+        .map(ObjectId::as_str)
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Whether `plan` runs on the belief, and whether it ends on the goal.
@@ -254,9 +332,13 @@ fn run_plan(belief: &SceneModel, plan: &[Primitive], goal: &ObjectId) -> (bool, 
 /// The best plan first, then up to k − 1 others drawn among the near-best (at most one primitive longer,
 /// at most 1.5 × the best's time + 10 s), favouring better-ranked ones.
 fn pick<'a>(plans: &'a [Plan], k: usize, rng: &mut ChaCha8Rng) -> Vec<&'a Plan> {
-    let Some((best, rest)) = plans.split_first() else { return Vec::new() };
-    let mut near: Vec<&Plan> =
-        rest.iter().filter(|p| p.len() <= best.len() + 1 && p.cost_s <= best.cost_s * 1.5 + 10.0).collect();
+    let Some((best, rest)) = plans.split_first() else {
+        return Vec::new();
+    };
+    let mut near: Vec<&Plan> = rest
+        .iter()
+        .filter(|p| p.len() <= best.len() + 1 && p.cost_s <= best.cost_s * 1.5 + 10.0)
+        .collect();
     let mut out = vec![best];
     while out.len() < k && !near.is_empty() {
         let weights: Vec<f64> = (0..near.len()).map(|i| 1.0 / (i as f64 + 1.0)).collect();
@@ -275,26 +357,84 @@ fn pick<'a>(plans: &'a [Plan], k: usize, rng: &mut ChaCha8Rng) -> Vec<&'a Plan> 
     out
 }
 
-/// Plans that do not reach the goal but get the robot next to it, to see more: walk beside the goal, or
-/// push one box out of the way and then walk beside the goal. Sorted by (length, time, key).
+/// Plans that do not reach the goal but move the robot to see more: walk beside the goal (a side it is not
+/// already at), or push one box out of the way first; when the goal has not been seen at all, walk towards
+/// the middle of the area. Sorted by (length, time, key).
 fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
-    let walks: Vec<Primitive> = Side::ALL.iter().map(|s| Primitive::walk_to(Target::beside(goal.clone(), *s))).collect();
-    let mut out: Vec<Plan> = walks
+    let here = belief.robot.position_m.xy();
+    let moves_away = |e: &arbornav_core::Effect| e.robot.position_m.xy().distance(here) > 0.3;
+    let mut out: Vec<Plan> = Vec::new();
+    if belief.object(goal).is_none() {
+        if belief.robot.standing_on.is_some() {
+            return out;
+        }
+        let n = belief.area.len().max(1) as f64;
+        let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
+        let (lo, hi) = (belief.bounds.min, belief.bounds.max);
+        let mut points = Vec::new();
+        let mut y = lo.y + 0.5;
+        while y < hi.y {
+            let mut x = lo.x + 0.5;
+            while x < hi.x {
+                let p = Vec2::new(x, y);
+                if point_in_polygon(p, &belief.area) && p.distance(here) > 1.0 {
+                    points.push(p);
+                }
+                x += 1.0;
+            }
+            y += 1.0;
+        }
+        points.sort_by(|a, b| {
+            a.distance(centroid)
+                .total_cmp(&b.distance(centroid))
+                .then(a.x.total_cmp(&b.x))
+                .then(a.y.total_cmp(&b.y))
+        });
+        for p in points.into_iter().take(24) {
+            let w = Primitive::walk_to(Target::point(p.x, p.y));
+            if let Ok(e) = belief.check(&w) {
+                out.push(Plan {
+                    primitives: vec![w],
+                    cost_s: e.duration_s,
+                });
+                break;
+            }
+        }
+        return out;
+    }
+    let walks: Vec<Primitive> = Side::ALL
         .iter()
-        .filter_map(|w| belief.check(w).ok().map(|e| Plan { primitives: vec![w.clone()], cost_s: e.duration_s }))
+        .map(|s| Primitive::walk_to(Target::beside(goal.clone(), *s)))
         .collect();
+    out.extend(walks.iter().filter_map(|w| {
+        belief.check(w).ok().filter(moves_away).map(|e| Plan {
+            primitives: vec![w.clone()],
+            cost_s: e.duration_s,
+        })
+    }));
     if out.is_empty() && belief.robot.standing_on.is_none() {
-        for push in candidate_primitives(belief).into_iter().filter(|p| p.skill() == SkillKind::PushTo) {
+        for push in candidate_primitives(belief)
+            .into_iter()
+            .filter(|p| p.skill() == SkillKind::PushTo)
+        {
             let mut m = belief.clone();
             let Ok(e) = m.apply(&push) else { continue };
             for w in &walks {
                 if let Ok(e2) = m.check(w) {
-                    out.push(Plan { primitives: vec![push.clone(), w.clone()], cost_s: e.duration_s + e2.duration_s });
+                    out.push(Plan {
+                        primitives: vec![push.clone(), w.clone()],
+                        cost_s: e.duration_s + e2.duration_s,
+                    });
                 }
             }
         }
     }
-    out.sort_by(|a, b| a.len().cmp(&b.len()).then(a.cost_s.total_cmp(&b.cost_s)).then_with(|| a.key().cmp(&b.key())));
+    out.sort_by(|a, b| {
+        a.len()
+            .cmp(&b.len())
+            .then(a.cost_s.total_cmp(&b.cost_s))
+            .then_with(|| a.key().cmp(&b.key()))
+    });
     out
 }
 
@@ -309,14 +449,21 @@ fn difficulty(skill: SkillKind) -> f64 {
 /// Ratings from the belief: executability by [`SceneModel::check`] in the state the ancestors leave.
 fn evaluate(f: &EvaluatorFacts) -> Value {
     let belief = OfflineModel::belief(&f.scene, 10);
-    let goal_top = belief.object(&f.scene.goal).map_or(0.4, |g| g.top_m()).max(1e-3);
+    let goal_top = belief
+        .object(&f.scene.goal)
+        .map_or(0.4, |g| g.top_m())
+        .max(1e-3);
     let mut nodes = f.nodes.clone();
     nodes.sort_by_key(|n| n.id);
     let rate: BTreeSet<u32> = f.rate.iter().map(|id| id.0).collect();
     let mut states: BTreeMap<u32, Option<SceneModel>> = BTreeMap::new();
     let mut out = Vec::new();
     for n in &nodes {
-        let parent = if n.parent == f.current { Some(belief.clone()) } else { states.get(&n.parent.0).cloned().flatten() };
+        let parent = if n.parent == f.current {
+            Some(belief.clone())
+        } else {
+            states.get(&n.parent.0).cloned().flatten()
+        };
         let (state, rating) = match parent {
             None => (None, (-1.0, false)),
             Some(mut m) => {
@@ -345,13 +492,15 @@ impl ChatModel for OfflineModel {
     async fn complete(&self, request: &ChatRequest) -> Result<ChatResponse, LlmError> {
         let started = Instant::now();
         let json = self.answer(request)?;
-        let text = serde_json::to_string(&json).map_err(|e| LlmError::Other(format!("offline backend: {e}")))?;
+        let text = serde_json::to_string(&json)
+            .map_err(|e| LlmError::Other(format!("offline backend: {e}")))?;
         let mut prompt_tokens = count_chat_tokens(&self.token_model, &request.messages);
         if self.count_schema_tokens
             && let Some(schema) = &request.schema
         {
             let schema_text = serde_json::to_string(&schema.schema).unwrap_or_default();
-            prompt_tokens = prompt_tokens.saturating_add(count_tokens(&self.token_model, &schema_text));
+            prompt_tokens =
+                prompt_tokens.saturating_add(count_tokens(&self.token_model, &schema_text));
         }
         let usage = Usage {
             prompt_tokens,
@@ -370,6 +519,10 @@ impl ChatModel for OfflineModel {
     }
 
     fn info(&self) -> BackendInfo {
-        BackendInfo { backend: "offline".into(), model: OFFLINE_MODEL_ID.into(), endpoint: None }
+        BackendInfo {
+            backend: "offline".into(),
+            model: OFFLINE_MODEL_ID.into(),
+            endpoint: None,
+        }
     }
 }

@@ -6,18 +6,20 @@
 
 use crate::PlannerError;
 use crate::events::{
-    AdvisorDecision, Cognition, EpisodeEvent, EpisodeSummary, EventSink, LlmCallRecord, LogLevel,
-    Method, RoleStats, TimedEvent,
+    AdvisorDecision, ArboristEdit, Cognition, EpisodeEvent, EpisodeSummary, EventSink,
+    LlmCallRecord, LogLevel, Method, RoleStats, TimedEvent,
 };
 use crate::facts::{
-    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ProposerFacts, SceneFacts,
-    skill_library,
+    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ProposerFacts,
+    SceneFacts, skill_library,
 };
-use crate::roles::{AnswerChecker, LlmRole, answer_schema, check_advice, check_edit, check_proposals, check_ratings};
+use crate::roles::{
+    AnswerChecker, LlmRole, answer_schema, check_advice, check_edit, check_proposals, check_ratings,
+};
 use crate::tree::{Aggregator, BackupParams, PrimitiveTree};
 use arbornav_core::{
-    Environment, FailureReason, Movability, NodeId, ObjectId, Observation, Primitive, SkillKind, SkillOutcome,
-    TaskSpec,
+    Environment, FailureReason, Movability, NodeId, ObjectId, Observation, Primitive, SkillKind,
+    SkillOutcome, TaskSpec,
 };
 use arbornav_llm::{ChatModel, ChatRequest, ChatResponse, CostLedger, LlmError, Message, Pricing};
 use serde::{Deserialize, Serialize};
@@ -79,10 +81,15 @@ impl Default for PlannerConfig {
             max_repairs: 1,
             max_stalls: 3,
             proposal_mode: ProposalMode::Batched,
-            max_tokens: [("proposer", 1200), ("evaluator", 600), ("advisor", 200), ("arborist", 1200)]
-                .into_iter()
-                .map(|(k, v)| (k.to_owned(), v))
-                .collect(),
+            max_tokens: [
+                ("proposer", 1200),
+                ("evaluator", 600),
+                ("advisor", 200),
+                ("arborist", 1200),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_owned(), v))
+            .collect(),
         }
     }
 }
@@ -181,7 +188,12 @@ impl PlannerBuilder {
         let bad = |field: &'static str, reason: String| Err(PlannerError::Config { field, reason });
         let model = match self.model {
             Some(m) => m,
-            None => return bad("model", "no model given (use OfflineModel::new() to plan offline)".into()),
+            None => {
+                return bad(
+                    "model",
+                    "no model given (use OfflineModel::new() to plan offline)".into(),
+                );
+            }
         };
         if !(1..=8).contains(&c.k) {
             return bad("k", format!("{} is outside 1..=8", c.k));
@@ -189,11 +201,19 @@ impl PlannerBuilder {
         if !(c.backup.gamma.is_finite() && (0.0..=1.0).contains(&c.backup.gamma)) {
             return bad("gamma", format!("{} is outside [0, 1]", c.backup.gamma));
         }
-        if !(c.backup.terminal_bonus.is_finite() && (0.0..=100.0).contains(&c.backup.terminal_bonus)) {
-            return bad("terminal_bonus", format!("{} is outside [0, 100]", c.backup.terminal_bonus));
+        if !(c.backup.terminal_bonus.is_finite()
+            && (0.0..=100.0).contains(&c.backup.terminal_bonus))
+        {
+            return bad(
+                "terminal_bonus",
+                format!("{} is outside [0, 100]", c.backup.terminal_bonus),
+            );
         }
         if !(c.temperature.is_finite() && (0.0..=2.0).contains(&c.temperature)) {
-            return bad("temperature", format!("{} is outside [0, 2]", c.temperature));
+            return bad(
+                "temperature",
+                format!("{} is outside [0, 2]", c.temperature),
+            );
         }
         if c.skills.is_empty() {
             return bad("skills", "the skill library is empty".into());
@@ -203,17 +223,25 @@ impl PlannerBuilder {
         }
         let ledger = match self.ledger {
             Some(l) => l,
-            None => CostLedger::new(
-                Pricing::embedded().map_err(|e| PlannerError::Config { field: "ledger", reason: e.to_string() })?,
-            ),
+            None => CostLedger::new(Pricing::embedded().map_err(|e| PlannerError::Config {
+                field: "ledger",
+                reason: e.to_string(),
+            })?),
         };
         if ledger.pricing().price(&c.pricing_model).is_none() {
-            return bad("pricing_model", format!("{:?} is not in the pricing table", c.pricing_model));
+            return bad(
+                "pricing_model",
+                format!("{:?} is not in the pricing table", c.pricing_model),
+            );
         }
         let mut skills = c.skills.clone();
         skills.sort();
         skills.dedup();
-        Ok(Planner { config: PlannerConfig { skills, ..c }, model, ledger })
+        Ok(Planner {
+            config: PlannerConfig { skills, ..c },
+            model,
+            ledger,
+        })
     }
 }
 
@@ -229,7 +257,10 @@ pub struct Planner {
 
 impl std::fmt::Debug for Planner {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Planner").field("config", &self.config).field("backend", &self.model.info()).finish()
+        f.debug_struct("Planner")
+            .field("config", &self.config)
+            .field("backend", &self.model.info())
+            .finish()
     }
 }
 
@@ -250,7 +281,10 @@ impl Planner {
     /// The same planner with another seed (for repeated runs of one configuration).
     pub fn with_seed(&self, seed: u64) -> Planner {
         Planner {
-            config: PlannerConfig { seed, ..self.config.clone() },
+            config: PlannerConfig {
+                seed,
+                ..self.config.clone()
+            },
             model: Arc::clone(&self.model),
             ledger: self.ledger.clone(),
         }
@@ -313,9 +347,17 @@ impl Planner {
 }
 
 fn check_task(task: &TaskSpec) -> Result<(), PlannerError> {
-    let bad = |reason: String| Err(PlannerError::Task { task: task.name.clone(), reason });
+    let bad = |reason: String| {
+        Err(PlannerError::Task {
+            task: task.name.clone(),
+            reason,
+        })
+    };
     if task.area.len() < 3 {
-        return bad(format!("the feasible area has {} vertices, at least 3 needed", task.area.len()));
+        return bad(format!(
+            "the feasible area has {} vertices, at least 3 needed",
+            task.area.len()
+        ));
     }
     if task.area.iter().any(|v| !v.is_finite()) {
         return bad("the feasible area has non-finite vertices".into());
@@ -381,7 +423,10 @@ impl Episode<'_, '_> {
     }
 
     fn emit(&mut self, event: EpisodeEvent) {
-        self.sink.on_event(&TimedEvent { time_s: self.time_s, event });
+        self.sink.on_event(&TimedEvent {
+            time_s: self.time_s,
+            event,
+        });
     }
 
     fn log(&mut self, level: LogLevel, message: String) {
@@ -399,7 +444,10 @@ impl Episode<'_, '_> {
             self.time_s = obs.time_s;
         }
         let world = env.snapshot();
-        self.emit(EpisodeEvent::Observed { observation: obs.clone(), world });
+        self.emit(EpisodeEvent::Observed {
+            observation: obs.clone(),
+            world,
+        });
         self.obs = Some(obs);
     }
 
@@ -416,14 +464,25 @@ impl Episode<'_, '_> {
 
     fn failed_facts(&self) -> Vec<FailedFact> {
         let current = self.tree.current();
-        self.failed.iter().map(|(at, p, why)| FailedFact { p: p.clone(), why: *why, here: *at == current }).collect()
+        self.failed
+            .iter()
+            .map(|(at, p, why)| FailedFact {
+                p: p.clone(),
+                why: *why,
+                here: *at == current,
+            })
+            .collect()
     }
 
     /// The whole loop; returns why the episode ended.
     async fn run<E: Environment + ?Sized>(&mut self, env: &mut E) -> Result<String, PlannerError> {
         let method = self.cfg().method;
         self.observe(env);
-        let k = if method == Method::Tree { self.cfg().k } else { 1 };
+        let k = if method == Method::Tree {
+            self.cfg().k
+        } else {
+            1
+        };
         let mut stalls = 0;
         if let Replan::Empty = self.grow(k, None).await? {
             stalls += 1;
@@ -441,7 +500,9 @@ impl Episode<'_, '_> {
                     return Ok("no plan left and the method does not replan".into());
                 }
                 if stalls >= self.cfg().max_stalls {
-                    return Ok(format!("planner gave up: no executable plan after {stalls} proposals"));
+                    return Ok(format!(
+                        "planner gave up: no executable plan after {stalls} proposals"
+                    ));
                 }
                 stalls += 1;
                 self.replanned("no executable plan left");
@@ -496,12 +557,23 @@ impl Episode<'_, '_> {
     fn replanned(&mut self, reason: &str) {
         self.replans += 1;
         let step = self.executed;
-        self.emit(EpisodeEvent::Replanned { step, reason: reason.to_owned() });
+        self.emit(EpisodeEvent::Replanned {
+            step,
+            reason: reason.to_owned(),
+        });
     }
 
     /// Executes the pending node `id` (a child of the current node).
-    fn execute<E: Environment + ?Sized>(&mut self, env: &mut E, id: NodeId) -> Result<SkillOutcome, PlannerError> {
-        let primitive = self.tree.node(id).and_then(|n| n.primitive.clone()).ok_or(PlannerError::UnknownNode(id))?;
+    fn execute<E: Environment + ?Sized>(
+        &mut self,
+        env: &mut E,
+        id: NodeId,
+    ) -> Result<SkillOutcome, PlannerError> {
+        let primitive = self
+            .tree
+            .node(id)
+            .and_then(|n| n.primitive.clone())
+            .ok_or(PlannerError::UnknownNode(id))?;
         let from = self.tree.current();
         let outcome = env.execute(&primitive);
         self.executed += 1;
@@ -529,8 +601,18 @@ impl Episode<'_, '_> {
         self.tree.backup(&self.planner.config.backup);
         let world = env.snapshot();
         let step = self.executed;
-        self.last = Some(LastStep { p: primitive.clone(), failed: outcome.failure, detail: outcome.detail.clone() });
-        self.emit(EpisodeEvent::Executed { step, node: Some(id), primitive, outcome: outcome.clone(), world });
+        self.last = Some(LastStep {
+            p: primitive.clone(),
+            failed: outcome.failure,
+            detail: outcome.detail.clone(),
+        });
+        self.emit(EpisodeEvent::Executed {
+            step,
+            node: Some(id),
+            primitive,
+            outcome: outcome.clone(),
+            world,
+        });
         let reason = format!("executed {id}");
         self.snapshot(&reason);
         Ok(outcome)
@@ -591,7 +673,11 @@ impl Episode<'_, '_> {
         let name = role.as_str();
         match result {
             Ok(response) => {
-                let cost_usd = match self.planner.ledger.record(name, &response, &self.planner.config.pricing_model) {
+                let cost_usd = match self.planner.ledger.record(
+                    name,
+                    &response,
+                    &self.planner.config.pricing_model,
+                ) {
                     Ok(c) => c,
                     Err(e) => {
                         self.log(LogLevel::Warning, format!("{name} call not priced: {e}"));
@@ -604,7 +690,10 @@ impl Episode<'_, '_> {
                 stats.prompt_tokens += u64::from(response.usage.prompt_tokens);
                 stats.completion_tokens += u64::from(response.usage.completion_tokens);
                 stats.cost_usd += cost_usd;
-                let json = response.json.clone().or_else(|| arbornav_llm::extract_json(&response.text));
+                let json = response
+                    .json
+                    .clone()
+                    .or_else(|| arbornav_llm::extract_json(&response.text));
                 if json.is_none() {
                     stats.invalid_answers += 1;
                 }
@@ -616,7 +705,8 @@ impl Episode<'_, '_> {
                     error: None,
                     cost_usd,
                 }));
-                json.map(|json| Answer { json, raw }).ok_or_else(|| "the answer contains no JSON".to_owned())
+                json.map(|json| Answer { json, raw })
+                    .ok_or_else(|| "the answer contains no JSON".to_owned())
             }
             Err(e) => {
                 let stats = self.roles.entry(name.to_owned()).or_default();
@@ -638,16 +728,18 @@ impl Episode<'_, '_> {
     }
 
     /// Asks `role`, checks the answer, and runs up to `max_repairs` repair turns that send the rejected
-    /// reasons back. Returns the last usable value, or `None` if no answer was usable.
+    /// reasons back. Returns the last usable value (`None` if no answer was usable) and every reason
+    /// rejected along the way, prefixed by its attempt.
     async fn ask_checked<T>(
         &mut self,
         role: LlmRole,
         facts: String,
         schema: Value,
         check: impl Fn(&Self, &Value) -> Checked<T>,
-    ) -> Option<T> {
+    ) -> (Option<T>, Vec<String>) {
         let mut messages = vec![Message::system(role.system_prompt()), Message::user(facts)];
         let mut best = None;
+        let mut all_rejected = Vec::new();
         for attempt in 0..=self.cfg().max_repairs {
             let request = self.request(role, messages.clone(), schema.clone());
             let planner = self.planner;
@@ -655,10 +747,15 @@ impl Episode<'_, '_> {
             let answer = match self.record(role, request, result) {
                 Ok(a) => a,
                 Err(e) => {
-                    self.log(LogLevel::Warning, format!("{role} call {attempt} failed: {e}"));
+                    self.log(
+                        LogLevel::Warning,
+                        format!("{role} call {attempt} failed: {e}"),
+                    );
                     if e.contains("contains no JSON") {
                         // Whatever came back is not usable; say so once and ask again.
-                        messages.push(Message::user("Your answer was not JSON. Answer with the JSON object only."));
+                        messages.push(Message::user(
+                            "Your answer was not JSON. Answer with the JSON object only.",
+                        ));
                     }
                     continue;
                 }
@@ -668,10 +765,22 @@ impl Episode<'_, '_> {
                 if let Some(stats) = self.roles.get_mut(role.as_str()) {
                     stats.invalid_answers += 1;
                 }
-                self.log(LogLevel::Warning, format!("{role} answer partly rejected: {}", checked.rejected.join("; ")));
+                self.log(
+                    LogLevel::Warning,
+                    format!(
+                        "{role} answer partly rejected: {}",
+                        checked.rejected.join("; ")
+                    ),
+                );
             }
             let complete = checked.complete;
             let rejected = checked.rejected.join("; ");
+            all_rejected.extend(
+                checked
+                    .rejected
+                    .iter()
+                    .map(|r| format!("attempt {}: {r}", attempt + 1)),
+            );
             best = Some(checked.value);
             if complete {
                 break;
@@ -681,16 +790,24 @@ impl Episode<'_, '_> {
                 "Rejected: {rejected}. Answer again with the whole JSON object, fixing only these points."
             )));
         }
-        best
+        (best, all_rejected)
     }
 
     fn node_fact(&self, id: NodeId) -> Option<NodeFact> {
         let n = self.tree.node(id)?;
-        Some(NodeFact { id, parent: n.parent?, p: n.primitive.clone()? })
+        Some(NodeFact {
+            id,
+            parent: n.parent?,
+            p: n.primitive.clone()?,
+        })
     }
 
     fn checker<'a>(&'a self, scene: &'a SceneFacts) -> AnswerChecker<'a> {
-        AnswerChecker { scene, skills: &self.planner.config.skills, max_steps: self.steps_left() as usize }
+        AnswerChecker {
+            scene,
+            skills: &self.planner.config.skills,
+            max_steps: self.steps_left() as usize,
+        }
     }
 
     /// Proposes `k` plans from the current node, merges them, evaluates (tree method) and backs up.
@@ -715,7 +832,11 @@ impl Episode<'_, '_> {
         }
         self.tree.backup(&self.planner.config.backup);
         self.snapshot("evaluated");
-        Ok(if self.tree.select().is_empty() { Replan::Empty } else { Replan::Done })
+        Ok(if self.tree.select().is_empty() {
+            Replan::Empty
+        } else {
+            Replan::Done
+        })
     }
 
     /// The single-plan methods' replan: forget the rest of the plan, ask for a new one.
@@ -727,7 +848,7 @@ impl Episode<'_, '_> {
     async fn propose(&mut self, k: u32, suggestion: Option<String>) -> Vec<Vec<Primitive>> {
         let scene = self.scene();
         let max_steps = self.steps_left();
-        let schema = answer_schema(LlmRole::Proposer, &scene, &self.cfg().skills, max_steps);
+        let schema = answer_schema(LlmRole::Proposer, &self.cfg().skills, max_steps);
         let facts = |k: u32| ProposerFacts {
             instruction: self.task.instruction.clone(),
             k,
@@ -740,18 +861,26 @@ impl Episode<'_, '_> {
         let check = |ep: &Self, v: &Value, k: u32| {
             let p = check_proposals(v, &ep.checker(&scene), k as usize);
             let complete = !p.plans.is_empty();
-            Checked { value: p.plans, rejected: p.rejected, complete }
+            Checked {
+                value: p.plans,
+                rejected: p.rejected,
+                complete,
+            }
         };
         if self.cfg().proposal_mode == ProposalMode::Parallel && k > 1 {
             let text = to_json(&facts(1));
             let requests: Vec<ChatRequest> = (0..k)
                 .map(|_| {
-                    let messages = vec![Message::system(LlmRole::Proposer.system_prompt()), Message::user(text.clone())];
+                    let messages = vec![
+                        Message::system(LlmRole::Proposer.system_prompt()),
+                        Message::user(text.clone()),
+                    ];
                     self.request(LlmRole::Proposer, messages, schema.clone())
                 })
                 .collect();
             let planner = self.planner;
-            let results = futures::future::join_all(requests.iter().map(|r| planner.model.complete(r))).await;
+            let results =
+                futures::future::join_all(requests.iter().map(|r| planner.model.complete(r))).await;
             let mut plans = Vec::new();
             for (request, result) in requests.into_iter().zip(results) {
                 match self.record(LlmRole::Proposer, request, result) {
@@ -762,7 +891,10 @@ impl Episode<'_, '_> {
                                 stats.invalid_answers += 1;
                             }
                             let why = checked.rejected.join("; ");
-                            self.log(LogLevel::Warning, format!("proposer answer rejected: {why}"));
+                            self.log(
+                                LogLevel::Warning,
+                                format!("proposer answer rejected: {why}"),
+                            );
                         }
                         plans.extend(checked.value);
                     }
@@ -772,7 +904,10 @@ impl Episode<'_, '_> {
             return plans;
         }
         let text = to_json(&facts(k));
-        self.ask_checked(LlmRole::Proposer, text, schema, |ep, v| check(ep, v, k)).await.unwrap_or_default()
+        self.ask_checked(LlmRole::Proposer, text, schema, |ep, v| check(ep, v, k))
+            .await
+            .0
+            .unwrap_or_default()
     }
 
     /// Rates `ids` in one request and prunes the non-executable ones.
@@ -793,20 +928,31 @@ impl Episode<'_, '_> {
         }
         let nodes: Vec<NodeFact> = shown.iter().filter_map(|id| self.node_fact(*id)).collect();
         let scene = self.scene();
-        let schema = answer_schema(LlmRole::Evaluator, &scene, &self.cfg().skills, self.steps_left());
-        let text = to_json(&EvaluatorFacts { scene, current, nodes, rate: ids.clone() });
+        let schema = answer_schema(LlmRole::Evaluator, &self.cfg().skills, self.steps_left());
+        let text = to_json(&EvaluatorFacts {
+            scene,
+            current,
+            nodes,
+            rate: ids.clone(),
+        });
         let asked = ids.clone();
         let ratings = self
             .ask_checked(LlmRole::Evaluator, text, schema, |_, v| {
                 let r = check_ratings(v, &asked);
                 let mut rejected = r.rejected;
                 if !r.missing.is_empty() {
-                    let missing: Vec<String> = r.missing.iter().map(|id| id.0.to_string()).collect();
+                    let missing: Vec<String> =
+                        r.missing.iter().map(|id| id.0.to_string()).collect();
                     rejected.push(format!("nodes {} not rated", missing.join(", ")));
                 }
-                Checked { complete: r.missing.is_empty(), value: r.ratings, rejected }
+                Checked {
+                    complete: r.missing.is_empty(),
+                    value: r.ratings,
+                    rejected,
+                }
             })
             .await
+            .0
             .unwrap_or_default();
         let mut defaulted = Vec::new();
         for id in ids {
@@ -814,14 +960,23 @@ impl Episode<'_, '_> {
                 Some(&rating) => rating,
                 None => {
                     defaulted.push(id.to_string());
-                    (self.tree.node(id).and_then(|n| n.primitive.as_ref()).map_or(0.0, prior_reward), true)
+                    (
+                        self.tree
+                            .node(id)
+                            .and_then(|n| n.primitive.as_ref())
+                            .map_or(0.0, prior_reward),
+                        true,
+                    )
                 }
             };
             self.tree.set_evaluation(id, r, executable)?;
         }
         if !defaulted.is_empty() {
             let list = defaulted.join(", ");
-            self.log(LogLevel::Warning, format!("evaluator gave no rating for {list}: prior reward, assumed executable"));
+            self.log(
+                LogLevel::Warning,
+                format!("evaluator gave no rating for {list}: prior reward, assumed executable"),
+            );
         }
         Ok(())
     }
@@ -829,9 +984,16 @@ impl Episode<'_, '_> {
     /// The advisor's decision after a step (or the obvious one without a call when nothing happened).
     async fn advise(&mut self, outcome: &SkillOutcome) -> AdvisorDecision {
         let step = self.executed;
-        let (new_objects, revised) =
-            self.obs.as_ref().map(|o| (o.new_objects.clone(), o.revised_objects.clone())).unwrap_or_default();
-        let decision = if outcome.is_success() && new_objects.is_empty() && revised.is_empty() && !self.cfg().advise_every_step {
+        let (new_objects, revised) = self
+            .obs
+            .as_ref()
+            .map(|o| (o.new_objects.clone(), o.revised_objects.clone()))
+            .unwrap_or_default();
+        let decision = if outcome.is_success()
+            && new_objects.is_empty()
+            && revised.is_empty()
+            && !self.cfg().advise_every_step
+        {
             AdvisorDecision {
                 step,
                 cognition: Cognition::None,
@@ -840,12 +1002,21 @@ impl Episode<'_, '_> {
             }
         } else {
             let Some(last) = self.last.clone() else {
-                return AdvisorDecision { step, cognition: Cognition::None, replan: false, suggestion: String::new() };
+                return AdvisorDecision {
+                    step,
+                    cognition: Cognition::None,
+                    replan: false,
+                    suggestion: String::new(),
+                };
             };
-            let plan: Vec<Primitive> =
-                self.tree.select().iter().filter_map(|id| self.tree.node(*id)?.primitive.clone()).collect();
+            let plan: Vec<Primitive> = self
+                .tree
+                .select()
+                .iter()
+                .filter_map(|id| self.tree.node(*id)?.primitive.clone())
+                .collect();
             let scene = self.scene();
-            let schema = answer_schema(LlmRole::Advisor, &scene, &self.cfg().skills, self.steps_left());
+            let schema = answer_schema(LlmRole::Advisor, &self.cfg().skills, self.steps_left());
             let facts = AdvisorFacts {
                 scene,
                 last,
@@ -856,14 +1027,30 @@ impl Episode<'_, '_> {
             };
             let text = to_json(&facts);
             let advice = self
-                .ask_checked(LlmRole::Advisor, text, schema, |_, v| match check_advice(v) {
-                    Ok(a) => Checked { value: Some(a), rejected: Vec::new(), complete: true },
-                    Err(e) => Checked { value: None, rejected: vec![e], complete: false },
+                .ask_checked(LlmRole::Advisor, text, schema, |_, v| {
+                    match check_advice(v) {
+                        Ok(a) => Checked {
+                            value: Some(a),
+                            rejected: Vec::new(),
+                            complete: true,
+                        },
+                        Err(e) => Checked {
+                            value: None,
+                            rejected: vec![e],
+                            complete: false,
+                        },
+                    }
                 })
                 .await
+                .0
                 .flatten();
             match advice {
-                Some(a) => AdvisorDecision { step, cognition: a.cognition, replan: a.replan, suggestion: a.suggestion },
+                Some(a) => AdvisorDecision {
+                    step,
+                    cognition: a.cognition,
+                    replan: a.replan,
+                    suggestion: a.suggestion,
+                },
                 None => {
                     // Fallback: the cognition the facts show, and replan on anything but "none".
                     let cognition = if !outcome.is_success() {
@@ -875,7 +1062,10 @@ impl Episode<'_, '_> {
                     } else {
                         Cognition::None
                     };
-                    self.log(LogLevel::Warning, "advisor gave no usable answer: decided by rule".into());
+                    self.log(
+                        LogLevel::Warning,
+                        "advisor gave no usable answer: decided by rule".into(),
+                    );
                     AdvisorDecision {
                         step,
                         cognition,
@@ -891,12 +1081,19 @@ impl Episode<'_, '_> {
 
     /// The arborist's edit from the advisor's suggestion, then evaluation of what it added, and backup.
     async fn arborist(&mut self, suggestion: &str) -> Result<(), PlannerError> {
-        let Some(last) = self.last.clone() else { return Ok(()) };
+        let Some(last) = self.last.clone() else {
+            return Ok(());
+        };
         let scene = self.scene();
         let current = self.tree.current();
-        let nodes: Vec<NodeFact> = self.tree.pending().iter().filter_map(|n| self.node_fact(n.id)).collect();
+        let nodes: Vec<NodeFact> = self
+            .tree
+            .pending()
+            .iter()
+            .filter_map(|n| self.node_fact(n.id))
+            .collect();
         let k = self.cfg().k;
-        let schema = answer_schema(LlmRole::Arborist, &scene, &self.cfg().skills, self.steps_left());
+        let schema = answer_schema(LlmRole::Arborist, &self.cfg().skills, self.steps_left());
         let facts = ArboristFacts {
             scene: scene.clone(),
             last,
@@ -909,18 +1106,33 @@ impl Episode<'_, '_> {
             failed: self.failed_facts(),
         };
         let text = to_json(&facts);
-        let edit = self
+        let (edit, rejected) = self
             .ask_checked(LlmRole::Arborist, text, schema, |ep, v| {
                 let edit = check_edit(v, &ep.tree, &ep.checker(&scene), k as usize);
-                let complete = edit.rejected.is_empty() || !(edit.prune.is_empty() && edit.add.is_empty());
+                let complete =
+                    edit.rejected.is_empty() || !(edit.prune.is_empty() && edit.add.is_empty());
                 let rejected = edit.rejected.clone();
-                Checked { value: edit, rejected, complete }
+                Checked {
+                    value: edit,
+                    rejected,
+                    complete,
+                }
             })
             .await;
         let Some(mut edit) = edit else {
-            self.log(LogLevel::Warning, "arborist gave no usable answer: tree left as it was".into());
+            self.log(
+                LogLevel::Warning,
+                "arborist gave no usable answer: tree left as it was".into(),
+            );
+            self.emit(EpisodeEvent::Arborist(ArboristEdit {
+                prune: Vec::new(),
+                add: Vec::new(),
+                rejected,
+            }));
             return Ok(());
         };
+        // Report what every attempt had rejected, not only the last one.
+        edit.rejected = rejected;
         for id in edit.prune.clone() {
             if let Err(e) = self.tree.prune(id) {
                 edit.rejected.push(format!("prune {id}: {e}"));
@@ -930,10 +1142,13 @@ impl Episode<'_, '_> {
             match self.tree.merge_plan(branch.parent, &branch.primitives) {
                 Ok(report) => {
                     if let Some(cut) = report.cut {
-                        edit.rejected.push(format!("branch under {}: cut short: {cut}", branch.parent));
+                        edit.rejected
+                            .push(format!("branch under {}: cut short: {cut}", branch.parent));
                     }
                 }
-                Err(e) => edit.rejected.push(format!("branch under {}: {e}", branch.parent)),
+                Err(e) => edit
+                    .rejected
+                    .push(format!("branch under {}: {e}", branch.parent)),
             }
         }
         self.emit(EpisodeEvent::Arborist(edit));

@@ -4,8 +4,8 @@
 //! The tree knows nothing about language models or environments; it is pure data and arithmetic, so that
 //! every rule can be checked by hand-computed tests.
 
-use crate::events::{NodeSnapshot, NodeStatus, TreeSnapshot};
 use crate::PlannerError;
+use crate::events::{NodeSnapshot, NodeStatus, TreeSnapshot};
 use arbornav_core::{NodeId, ObjectId, Primitive};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -55,7 +55,11 @@ pub struct BackupParams {
 
 impl Default for BackupParams {
     fn default() -> Self {
-        Self { gamma: 0.9, aggregator: Aggregator::Sum, terminal_bonus: 1.0 }
+        Self {
+            gamma: 0.9,
+            aggregator: Aggregator::Sum,
+            terminal_bonus: 1.0,
+        }
     }
 }
 
@@ -134,7 +138,12 @@ impl PrimitiveTree {
             evaluated: true,
             terminal: false,
         };
-        Self { nodes: BTreeMap::from([(Self::ROOT, root)]), next_id: 1, current: Self::ROOT, goal }
+        Self {
+            nodes: BTreeMap::from([(Self::ROOT, root)]),
+            next_id: 1,
+            current: Self::ROOT,
+            goal,
+        }
     }
 
     pub fn goal(&self) -> &ObjectId {
@@ -186,7 +195,10 @@ impl PrimitiveTree {
     /// Whether `id` is a pending node below the current one: what a planner may still edit or execute.
     pub fn is_editable(&self, id: NodeId) -> bool {
         id != self.current
-            && self.nodes.get(&id).is_some_and(|n| n.status == NodeStatus::Pending)
+            && self
+                .nodes
+                .get(&id)
+                .is_some_and(|n| n.status == NodeStatus::Pending)
             && self.is_descendant_or_self(id, self.current)
     }
 
@@ -212,15 +224,28 @@ impl PrimitiveTree {
     /// [`Primitive::key`]). A primitive that already failed from the same node cuts the plan there: the
     /// perfect controller would fail it again. A pruned equal node is not revived; a fresh node is made,
     /// to be evaluated again.
-    pub fn merge_plan(&mut self, parent: NodeId, plan: &[Primitive]) -> Result<MergeReport, PlannerError> {
+    pub fn merge_plan(
+        &mut self,
+        parent: NodeId,
+        plan: &[Primitive],
+    ) -> Result<MergeReport, PlannerError> {
         self.get(parent)?;
         let mut report = MergeReport::default();
         let mut at = parent;
         for primitive in plan {
             let key = primitive.key();
-            let existing = self.get(at)?.children.iter().filter_map(|c| self.nodes.get(c)).find(|c| {
-                c.key == key && matches!(c.status, NodeStatus::Pending | NodeStatus::Executed | NodeStatus::Failed)
-            });
+            let existing = self
+                .get(at)?
+                .children
+                .iter()
+                .filter_map(|c| self.nodes.get(c))
+                .find(|c| {
+                    c.key == key
+                        && matches!(
+                            c.status,
+                            NodeStatus::Pending | NodeStatus::Executed | NodeStatus::Failed
+                        )
+                });
             match existing {
                 Some(node) if node.status == NodeStatus::Failed => {
                     report.cut = Some(format!("{} already failed as node {}", primitive, node.id));
@@ -257,13 +282,22 @@ impl PrimitiveTree {
     }
 
     /// Merges several plans below `parent`; returns every created node in creation order.
-    pub fn merge_plans(&mut self, parent: NodeId, plans: &[Vec<Primitive>]) -> Result<Vec<MergeReport>, PlannerError> {
+    pub fn merge_plans(
+        &mut self,
+        parent: NodeId,
+        plans: &[Vec<Primitive>],
+    ) -> Result<Vec<MergeReport>, PlannerError> {
         plans.iter().map(|p| self.merge_plan(parent, p)).collect()
     }
 
     /// Records the evaluator's judgement of a node. A non-executable node is pruned with its descendants
     /// (§3.1: "the subsequent nodes including this node will be deleted").
-    pub fn set_evaluation(&mut self, id: NodeId, r: f64, executable: bool) -> Result<(), PlannerError> {
+    pub fn set_evaluation(
+        &mut self,
+        id: NodeId,
+        r: f64,
+        executable: bool,
+    ) -> Result<(), PlannerError> {
         if !r.is_finite() {
             return Err(PlannerError::NonFiniteReward(id));
         }
@@ -281,7 +315,11 @@ impl PrimitiveTree {
     pub fn unevaluated(&self) -> Vec<NodeId> {
         self.nodes
             .values()
-            .filter(|n| !n.evaluated && n.status == NodeStatus::Pending && self.is_descendant_or_self(n.id, self.current))
+            .filter(|n| {
+                !n.evaluated
+                    && n.status == NodeStatus::Pending
+                    && self.is_descendant_or_self(n.id, self.current)
+            })
             .map(|n| n.id)
             .collect()
     }
@@ -337,12 +375,34 @@ impl PrimitiveTree {
 
     /// Prunes every pending node below the current one (the single-plan methods' "new plan").
     pub fn prune_pending(&mut self) -> usize {
-        let children = self.nodes.get(&self.current).map(|n| n.children.clone()).unwrap_or_default();
-        children.into_iter().map(|c| if self.nodes.get(&c).is_some_and(|n| n.status == NodeStatus::Pending) { self.kill_subtree(c, None) } else { 0 }).sum()
+        let children = self
+            .nodes
+            .get(&self.current)
+            .map(|n| n.children.clone())
+            .unwrap_or_default();
+        children
+            .into_iter()
+            .map(|c| {
+                if self
+                    .nodes
+                    .get(&c)
+                    .is_some_and(|n| n.status == NodeStatus::Pending)
+                {
+                    self.kill_subtree(c, None)
+                } else {
+                    0
+                }
+            })
+            .sum()
     }
 
     fn live_children(&self, id: NodeId) -> impl Iterator<Item = &TreeNode> {
-        self.nodes.get(&id).into_iter().flat_map(|n| n.children.iter()).filter_map(|c| self.nodes.get(c)).filter(|c| c.is_live())
+        self.nodes
+            .get(&id)
+            .into_iter()
+            .flat_map(|n| n.children.iter())
+            .filter_map(|c| self.nodes.get(c))
+            .filter(|c| c.is_live())
     }
 
     /// Whether a node's plan reaches the goal here: it climbs onto the goal object and nothing live follows.
@@ -362,12 +422,16 @@ impl PrimitiveTree {
             stack.extend(self.live_children(n).map(|c| c.id));
         }
         for id in order.into_iter().rev() {
-            let Some(node) = self.nodes.get(&id) else { continue };
+            let Some(node) = self.nodes.get(&id) else {
+                continue;
+            };
             let terminal = self.reaches_goal(node);
             let qs = self.live_children(id).map(|c| c.q);
             let continuation = match params.aggregator {
                 Aggregator::Sum => qs.sum::<f64>(),
-                Aggregator::Max => qs.fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q)))).unwrap_or(0.0),
+                Aggregator::Max => qs
+                    .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))))
+                    .unwrap_or(0.0),
             };
             let bonus = if terminal { params.terminal_bonus } else { 0.0 };
             if let Some(node) = self.nodes.get_mut(&id) {
@@ -404,7 +468,9 @@ impl PrimitiveTree {
     pub fn pending(&self) -> Vec<&TreeNode> {
         self.nodes
             .values()
-            .filter(|n| n.status == NodeStatus::Pending && self.is_descendant_or_self(n.id, self.current))
+            .filter(|n| {
+                n.status == NodeStatus::Pending && self.is_descendant_or_self(n.id, self.current)
+            })
             .collect()
     }
 
@@ -461,7 +527,9 @@ mod tests {
         // differ only in the last-but-one step
         a[2] = climb("blue_box");
         b[2] = Primitive::walk_to(Target::point(1.01, 2.0));
-        let r = t.merge_plans(PrimitiveTree::ROOT, &[a, b, plan("red_box")]).unwrap();
+        let r = t
+            .merge_plans(PrimitiveTree::ROOT, &[a, b, plan("red_box")])
+            .unwrap();
         assert_eq!(r[0].created.len(), 4);
         assert_eq!(r[1].created.len(), 2, "push and walk are shared");
         assert_eq!(r[2].created.len(), 4);
@@ -479,9 +547,15 @@ mod tests {
     /// Tree: root → a(1) → {b(2) → c(3, climb platform), d(4, climb platform)}, and root → e(5, climb platform).
     fn small_tree() -> PrimitiveTree {
         let mut t = PrimitiveTree::new("platform".into());
-        t.merge_plan(PrimitiveTree::ROOT, &[push("red_box"), walk("red_box"), climb("platform")]).unwrap();
-        t.merge_plan(PrimitiveTree::ROOT, &[push("red_box"), climb("platform")]).unwrap();
-        t.merge_plan(PrimitiveTree::ROOT, &[climb("platform")]).unwrap();
+        t.merge_plan(
+            PrimitiveTree::ROOT,
+            &[push("red_box"), walk("red_box"), climb("platform")],
+        )
+        .unwrap();
+        t.merge_plan(PrimitiveTree::ROOT, &[push("red_box"), climb("platform")])
+            .unwrap();
+        t.merge_plan(PrimitiveTree::ROOT, &[climb("platform")])
+            .unwrap();
         for (id, r) in [(1, -0.4), (2, -0.1), (3, -0.2), (4, -0.3), (5, -0.5)] {
             t.set_evaluation(NodeId(id), r, true).unwrap();
         }
@@ -491,7 +565,11 @@ mod tests {
     #[test]
     fn backup_sum_matches_eq_1_by_hand() {
         let mut t = small_tree();
-        let p = BackupParams { gamma: 0.5, aggregator: Aggregator::Sum, terminal_bonus: 1.0 };
+        let p = BackupParams {
+            gamma: 0.5,
+            aggregator: Aggregator::Sum,
+            terminal_bonus: 1.0,
+        };
         t.backup(&p);
         let q = |i| t.node(NodeId(i)).unwrap().q;
         assert!(close(q(3), -0.2 + 1.0));
@@ -508,7 +586,11 @@ mod tests {
     #[test]
     fn backup_max_takes_the_best_child() {
         let mut t = small_tree();
-        let p = BackupParams { gamma: 0.5, aggregator: Aggregator::Max, terminal_bonus: 1.0 };
+        let p = BackupParams {
+            gamma: 0.5,
+            aggregator: Aggregator::Max,
+            terminal_bonus: 1.0,
+        };
         t.backup(&p);
         let q = |i| t.node(NodeId(i)).unwrap().q;
         // Q(1) = -0.4 + 0.5 max(0.3, 0.7) = -0.05
@@ -516,17 +598,25 @@ mod tests {
         assert!(close(q(0), 0.5 * 0.5));
         assert_eq!(t.select(), vec![NodeId(5)]);
         // with a large bonus the longer branch's sum wins under Sum, not under Max
-        let big = BackupParams { gamma: 0.9, aggregator: Aggregator::Sum, terminal_bonus: 2.0 };
+        let big = BackupParams {
+            gamma: 0.9,
+            aggregator: Aggregator::Sum,
+            terminal_bonus: 2.0,
+        };
         t.backup(&big);
         assert_eq!(t.select(), vec![NodeId(1), NodeId(4)]);
-        t.backup(&BackupParams { aggregator: Aggregator::Max, ..big });
+        t.backup(&BackupParams {
+            aggregator: Aggregator::Max,
+            ..big
+        });
         assert_eq!(t.select(), vec![NodeId(5)]);
     }
 
     #[test]
     fn terminal_bonus_only_for_goal_leaves() {
         let mut t = PrimitiveTree::new("platform".into());
-        t.merge_plan(PrimitiveTree::ROOT, &[walk("red_box"), climb("red_box")]).unwrap();
+        t.merge_plan(PrimitiveTree::ROOT, &[walk("red_box"), climb("red_box")])
+            .unwrap();
         t.backup(&BackupParams::default());
         assert!(!t.node(NodeId(2)).unwrap().terminal);
         assert!(close(t.node(NodeId(2)).unwrap().q, 0.0));
@@ -539,7 +629,11 @@ mod tests {
     #[test]
     fn pruning_removes_descendants_and_is_never_selected() {
         let mut t = small_tree();
-        let p = BackupParams { gamma: 0.5, aggregator: Aggregator::Sum, terminal_bonus: 1.0 };
+        let p = BackupParams {
+            gamma: 0.5,
+            aggregator: Aggregator::Sum,
+            terminal_bonus: 1.0,
+        };
         t.set_evaluation(NodeId(5), -0.5, false).unwrap();
         assert_eq!(t.node(NodeId(5)).unwrap().status, NodeStatus::Pruned);
         t.backup(&p);
@@ -551,8 +645,14 @@ mod tests {
         t.backup(&p);
         assert!(t.select().is_empty());
         assert!(close(t.node(PrimitiveTree::ROOT).unwrap().q, 0.0));
-        assert!(matches!(t.prune(PrimitiveTree::ROOT), Err(PlannerError::NotPrunable(_))));
-        assert!(matches!(t.prune(NodeId(99)), Err(PlannerError::UnknownNode(_))));
+        assert!(matches!(
+            t.prune(PrimitiveTree::ROOT),
+            Err(PlannerError::NotPrunable(_))
+        ));
+        assert!(matches!(
+            t.prune(NodeId(99)),
+            Err(PlannerError::UnknownNode(_))
+        ));
     }
 
     #[test]
@@ -562,15 +662,26 @@ mod tests {
         t.backup(&p);
         t.mark_executed(NodeId(1)).unwrap();
         assert_eq!(t.current(), NodeId(1));
-        assert!(matches!(t.mark_executed(NodeId(3)), Err(PlannerError::NotBelowCurrent(_))));
+        assert!(matches!(
+            t.mark_executed(NodeId(3)),
+            Err(PlannerError::NotBelowCurrent(_))
+        ));
         t.mark_failed(NodeId(2)).unwrap();
         assert_eq!(t.node(NodeId(3)).unwrap().status, NodeStatus::Pruned);
         t.backup(&p);
         assert_eq!(t.select(), vec![NodeId(4)]);
-        let r = t.merge_plan(NodeId(1), &[walk("red_box"), climb("platform")]).unwrap();
+        let r = t
+            .merge_plan(NodeId(1), &[walk("red_box"), climb("platform")])
+            .unwrap();
         assert!(r.created.is_empty() && r.cut.is_some());
-        assert_eq!(t.path_from_current(NodeId(4)).unwrap(), vec![&climb("platform")]);
-        assert!(!t.is_editable(NodeId(5)), "node 5 is not below the current node");
+        assert_eq!(
+            t.path_from_current(NodeId(4)).unwrap(),
+            vec![&climb("platform")]
+        );
+        assert!(
+            !t.is_editable(NodeId(5)),
+            "node 5 is not below the current node"
+        );
         assert!(t.is_editable(NodeId(4)));
     }
 

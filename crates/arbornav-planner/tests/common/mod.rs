@@ -5,8 +5,9 @@
 #![allow(dead_code)]
 
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation, PerceivedObject,
-    Primitive, Rect, RobotSpec, RobotState, SceneModel, SkillOutcome, TaskSpec, Vec2, Vec3,
+    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
+    PerceivedObject, Primitive, Rect, RobotSpec, RobotState, SceneModel, SkillOutcome, TaskSpec,
+    Vec2, Vec3,
 };
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -35,21 +36,48 @@ impl ModelEnv {
             robot: truth.robot_spec.clone(),
             max_primitives: 10,
         };
-        Self { truth, task, seen: BTreeSet::new(), learned: BTreeMap::new(), step: 0, time_s: 0.0, executed: Vec::new() }
+        Self {
+            truth,
+            task,
+            seen: BTreeSet::new(),
+            learned: BTreeMap::new(),
+            step: 0,
+            time_s: 0.0,
+            executed: Vec::new(),
+        }
     }
 
     fn visible(&self, o: &ModelObject) -> bool {
         let from = self.truth.robot.position_m.xy();
-        let to = o.center();
         if o.footprint.distance_to_point(from) > self.truth.robot_spec.sensing_range_m {
             return false;
         }
-        let n = (from.distance(to) / 0.05).ceil() as usize;
-        !self.truth.objects.iter().filter(|b| b.id != o.id && b.top_m() >= o.top_m()).any(|b| {
-            (1..n).any(|i| {
-                let p = from + (to - from) * (i as f64 / n as f64);
-                b.footprint.contains(p) && !o.footprint.contains(p)
-            })
+        // Visible if a ray from the eye (robot level + body height) to the centre or a point near a corner of
+        // the object's top passes above everything else.
+        let eye_z = self.truth.robot.position_m.z + self.truth.robot_spec.height_m;
+        let inner = o.footprint.inflate(-0.05);
+        let targets = [
+            o.center(),
+            inner.min,
+            inner.max,
+            Vec2::new(inner.min.x, inner.max.y),
+            Vec2::new(inner.max.x, inner.min.y),
+        ];
+        targets.iter().any(|&to| {
+            let n = (from.distance(to) / 0.05).ceil() as usize;
+            !self
+                .truth
+                .objects
+                .iter()
+                .filter(|b| b.id != o.id && Some(&b.id) != self.truth.robot.standing_on.as_ref())
+                .any(|b| {
+                    (1..n).any(|i| {
+                        let f = i as f64 / n as f64;
+                        let p = from + (to - from) * f;
+                        let ray_z = eye_z + (o.top_m() - eye_z) * f;
+                        b.footprint.contains(p) && !o.footprint.contains(p) && b.top_m() >= ray_z
+                    })
+                })
         })
     }
 }
@@ -61,7 +89,13 @@ impl Environment for ModelEnv {
 
     fn observe(&mut self) -> Observation {
         let mut new_objects = Vec::new();
-        let visible: Vec<ObjectId> = self.truth.objects.iter().filter(|o| self.visible(o)).map(|o| o.id.clone()).collect();
+        let visible: Vec<ObjectId> = self
+            .truth
+            .objects
+            .iter()
+            .filter(|o| self.visible(o))
+            .map(|o| o.id.clone())
+            .collect();
         for id in &visible {
             if self.seen.insert(id.clone()) {
                 new_objects.push(id.clone());
@@ -82,7 +116,11 @@ impl Environment for ModelEnv {
                     position_m: Vec3::new(o.center().x, o.center().y, o.base_z_m),
                     size_sigma_m: 0.0,
                     movable: match o.kind {
-                        ObjectKind::Box => self.learned.get(&o.id).copied().unwrap_or(Movability::Unknown),
+                        ObjectKind::Box => self
+                            .learned
+                            .get(&o.id)
+                            .copied()
+                            .unwrap_or(Movability::Unknown),
                         _ => Movability::Immovable,
                     },
                     visible: visible.contains(&o.id),
@@ -103,8 +141,13 @@ impl Environment for ModelEnv {
     fn execute(&mut self, p: &Primitive) -> SkillOutcome {
         self.step += 1;
         if let Some(unknown) = p.objects().into_iter().find(|o| !self.seen.contains(*o)) {
-            self.executed.push((p.clone(), Some(FailureReason::UnknownObject)));
-            return SkillOutcome::failed(FailureReason::UnknownObject, format!("{unknown} has not been seen"), 0.0);
+            self.executed
+                .push((p.clone(), Some(FailureReason::UnknownObject)));
+            return SkillOutcome::failed(
+                FailureReason::UnknownObject,
+                format!("{unknown} has not been seen"),
+                0.0,
+            );
         }
         let outcome = match self.truth.apply(p) {
             Ok(e) => {
@@ -114,7 +157,8 @@ impl Environment for ModelEnv {
                 SkillOutcome::succeeded(e.detail, e.duration_s)
             }
             Err(e) => {
-                if let (Primitive::PushTo { object, .. }, FailureReason::Immovable) = (p, e.reason) {
+                if let (Primitive::PushTo { object, .. }, FailureReason::Immovable) = (p, e.reason)
+                {
                     self.learned.insert(object.clone(), Movability::Immovable);
                 }
                 SkillOutcome::failed(e.reason, e.detail, e.duration_s)
@@ -131,15 +175,30 @@ impl Environment for ModelEnv {
 }
 
 pub fn room(w: f64, h: f64) -> Vec<Vec2> {
-    vec![Vec2::new(0.0, 0.0), Vec2::new(w, 0.0), Vec2::new(w, h), Vec2::new(0.0, h)]
+    vec![
+        Vec2::new(0.0, 0.0),
+        Vec2::new(w, 0.0),
+        Vec2::new(w, h),
+        Vec2::new(0.0, h),
+    ]
 }
 
 pub fn model(w: f64, h: f64, x: f64, y: f64, objects: Vec<ModelObject>) -> SceneModel {
     SceneModel::new(
         room(w, h),
-        Rect { min: Vec2::new(0.0, 0.0), max: Vec2::new(w, h) },
-        RobotSpec { sensing_range_m: 8.0, ..RobotSpec::default() },
-        RobotState { position_m: Vec3::new(x, y, 0.0), yaw_rad: 0.0, standing_on: None },
+        Rect {
+            min: Vec2::new(0.0, 0.0),
+            max: Vec2::new(w, h),
+        },
+        RobotSpec {
+            sensing_range_m: 8.0,
+            ..RobotSpec::default()
+        },
+        RobotState {
+            position_m: Vec3::new(x, y, 0.0),
+            yaw_rad: 0.0,
+            standing_on: None,
+        },
         objects,
     )
 }
@@ -160,15 +219,21 @@ pub fn platform(x: f64, y: f64) -> ModelObject {
 pub fn s1() -> ModelEnv {
     ModelEnv::new(
         "S1",
-        model(10.0, 6.0, 1.0, 3.6, vec![
-            wall("wall_north", 4.5, 5.7, 1.0, 0.6, 1.0),
-            wall("wall_middle", 4.5, 3.0, 1.0, 3.2, 0.30),
-            wall("wall_south", 4.5, 0.3, 1.0, 0.6, 1.0),
-            cube("blue_box", 4.5, 5.0, 0.21, false),
-            cube("red_box", 4.5, 1.0, 0.18, true),
-            cube("green_box", 6.2, 4.9, 0.20, true),
-            platform(8.0, 3.0),
-        ]),
+        model(
+            10.0,
+            6.0,
+            1.0,
+            3.6,
+            vec![
+                wall("wall_north", 4.5, 5.7, 1.0, 0.6, 1.0),
+                wall("wall_middle", 4.5, 3.0, 1.0, 3.2, 0.30),
+                wall("wall_south", 4.5, 0.3, 1.0, 0.6, 1.0),
+                cube("blue_box", 4.5, 5.0, 0.21, false),
+                cube("red_box", 4.5, 1.0, 0.18, true),
+                cube("green_box", 6.2, 4.9, 0.20, true),
+                platform(8.0, 3.0),
+            ],
+        ),
     )
 }
 
@@ -176,13 +241,19 @@ pub fn s1() -> ModelEnv {
 pub fn s2() -> ModelEnv {
     ModelEnv::new(
         "S2",
-        model(10.0, 6.0, 1.0, 4.5, vec![
-            wall("screen_wall", 3.15, 4.5, 0.3, 1.8, 1.0),
-            cube("red_box", 4.0, 1.5, 0.18, true),
-            cube("blue_box", 4.6, 2.6, 0.21, true),
-            cube("green_box", 6.1, 3.2, 0.20, true),
-            platform(7.5, 2.5),
-        ]),
+        model(
+            10.0,
+            6.0,
+            1.0,
+            4.5,
+            vec![
+                wall("screen_wall", 3.15, 4.5, 0.3, 1.8, 1.0),
+                cube("red_box", 4.0, 1.5, 0.18, true),
+                cube("blue_box", 4.6, 2.6, 0.21, true),
+                cube("green_box", 6.1, 3.2, 0.20, true),
+                platform(7.5, 2.5),
+            ],
+        ),
     )
 }
 
@@ -190,13 +261,19 @@ pub fn s2() -> ModelEnv {
 pub fn s3() -> ModelEnv {
     ModelEnv::new(
         "S3",
-        model(10.0, 6.0, 0.8, 3.0, vec![
-            wall("passage_north", 2.0, 3.9, 4.0, 0.6, 1.0),
-            wall("passage_south", 2.0, 2.1, 4.0, 0.6, 1.0),
-            cube("purple_box", 4.3, 2.7, 0.35, true),
-            cube("orange_box", 4.3, 3.3, 0.35, true),
-            cube("green_box", 8.0, 3.9, 0.20, true),
-            platform(8.0, 2.5),
-        ]),
+        model(
+            10.0,
+            6.0,
+            0.8,
+            3.0,
+            vec![
+                wall("passage_north", 2.0, 3.9, 4.0, 0.6, 1.0),
+                wall("passage_south", 2.0, 2.1, 4.0, 0.6, 1.0),
+                cube("purple_box", 4.3, 2.7, 0.35, true),
+                cube("orange_box", 4.3, 3.3, 0.35, true),
+                cube("green_box", 8.0, 3.9, 0.20, true),
+                platform(8.0, 2.5),
+            ],
+        ),
     )
 }
