@@ -241,7 +241,8 @@ impl Perception {
                 || beyond(now.position_m.x, before.position_m.x, position_threshold)
                 || beyond(now.position_m.y, before.position_m.y, position_threshold)
                 || now.movable != before.movable
-                || self.learned.contains(id);
+                || self.learned.contains(id)
+                || crosses(before.size_m.z, now.size_m.z, self.robot.max_climb_m);
             if changed {
                 revised.push(id.clone());
             }
@@ -289,6 +290,12 @@ impl Perception {
             }
         }
     }
+}
+
+/// Whether a height estimate moved across the robot's climb limit (climbable from the ground before, not
+/// after, or the other way): always a revision, however small the change.
+fn crosses(before_m: f64, now_m: f64, max_climb_m: f64) -> bool {
+    (before_m <= max_climb_m) != (now_m <= max_climb_m)
 }
 
 /// Sample points on an object: top centre, top corners, middle of each side face; inset so rays enter it.

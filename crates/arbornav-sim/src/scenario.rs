@@ -67,8 +67,8 @@ impl Default for PerceptionConfig {
             size_sigma_per_m: 0.006,
             position_sigma_base_m: 0.01,
             position_sigma_per_m: 0.01,
-            revision_threshold_m: 0.02,
-            position_revision_threshold_m: 0.10,
+            revision_threshold_m: 0.03,
+            position_revision_threshold_m: 0.15,
             exact_walls: true,
         }
     }
@@ -662,7 +662,9 @@ impl Validator<'_> {
             );
         }
         let bounds_ok = self.check_bounds();
-        let area_ok = self.check_area(bounds_ok);
+        // The default area is the bounds rectangle: with broken bounds there is nothing more to say about it.
+        let area_given = self.scenario.lines.contains_key("area");
+        let area_ok = (area_given || bounds_ok) && self.check_area(bounds_ok);
         self.check_robot(bounds_ok, area_ok);
         self.check_perception();
         let valid_objects = self.check_objects(bounds_ok, area_ok);
@@ -715,9 +717,7 @@ impl Validator<'_> {
                 ok = false;
             }
         }
-        let twice_area: f64 = (0..n).map(|i| area[i].cross(area[(i + 1) % n])).sum();
-        if twice_area.abs() < 1e-9 {
-            self.problem("area", "the polygon has zero area");
+        if !ok {
             return false;
         }
         if let Some((i, j)) = self_intersection(area) {
@@ -729,7 +729,12 @@ impl Validator<'_> {
                     (j + 1) % n
                 ),
             );
-            ok = false;
+            return false;
+        }
+        let twice_area: f64 = (0..n).map(|i| area[i].cross(area[(i + 1) % n])).sum();
+        if twice_area.abs() < 1e-9 {
+            self.problem("area", "the polygon has zero area");
+            return false;
         }
         if bounds_ok {
             let b = self.scenario.bounds.inflate(1e-9);

@@ -2,13 +2,19 @@
 //! each has a plan, of the length the layout was designed for, and every plan actually works when executed
 //! by the perfect controller.
 
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
+
 use arbornav_core::{Environment, Primitive};
 use arbornav_sim::{PerfectEnv, Scenario, reference_plan};
 
 fn optimal_length(name: &str) -> (usize, arbornav_core::SearchResult) {
     let s = Scenario::builtin(name).unwrap();
     let r = reference_plan(&s);
-    assert!(r.complete, "{name}: search incomplete after {} expansions", r.expanded);
+    assert!(
+        r.complete,
+        "{name}: search incomplete after {} expansions",
+        r.expanded
+    );
     assert!(!r.plans.is_empty(), "{name}: no plan");
     (r.plans[0].len(), r)
 }
@@ -33,7 +39,12 @@ fn s1_is_three_primitives_with_the_red_box() {
     assert_eq!(len, 3);
     let best = r.plans[0].key();
     assert!(best.starts_with("push_to red_box"), "{best}");
-    assert!(r.plans.iter().all(|p| !p.key().contains("push_to blue_box")), "blue_box is immovable");
+    assert!(
+        r.plans
+            .iter()
+            .all(|p| !p.key().contains("push_to blue_box")),
+        "blue_box is immovable"
+    );
     assert!(executes("S1", &r.plans[0].primitives));
 }
 
@@ -52,16 +63,32 @@ fn s3_is_four_primitives_through_the_tall_boxes() {
     let (len, r) = optimal_length("S3");
     assert_eq!(len, 4);
     let best = r.plans[0].key();
-    assert!(best.starts_with("push_to orange_box") || best.starts_with("push_to purple_box"), "{best}");
-    assert!(best.ends_with("climb_onto green_box ; climb_onto platform"), "{best}");
+    assert!(
+        best.starts_with("push_to orange_box") || best.starts_with("push_to purple_box"),
+        "{best}"
+    );
+    assert!(
+        best.ends_with("climb_onto green_box ; climb_onto platform"),
+        "{best}"
+    );
 }
 
 #[test]
 fn s4_is_five_primitives() {
     let (len, r) = optimal_length("S4");
     assert_eq!(len, 5);
-    assert!(r.plans.iter().all(|p| p.key().starts_with("push_to brown_box")), "the corridor must be cleared first");
-    assert!(r.plans.iter().all(|p| !p.key().contains("climb_onto yellow_box")), "yellow_box is too tall");
+    assert!(
+        r.plans
+            .iter()
+            .all(|p| p.key().starts_with("push_to brown_box")),
+        "the corridor must be cleared first"
+    );
+    assert!(
+        r.plans
+            .iter()
+            .all(|p| !p.key().contains("climb_onto yellow_box")),
+        "yellow_box is too tall"
+    );
 }
 
 #[test]

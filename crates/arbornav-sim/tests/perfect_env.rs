@@ -1,0 +1,157 @@
+//! The perfect controller: feasibility on ground truth, failures that change nothing, state set directly
+//! and mirrored in the Rapier world.
+
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
+
+use arbornav_core::{Environment, FailureReason, ObjectId, Primitive, Side, Target, Vec3};
+use arbornav_sim::{PerfectEnv, Scenario};
+
+fn id(s: &str) -> ObjectId {
+    ObjectId::new(s)
+}
+
+/// An open room: the robot, a blue box (0.21 m) and the platform (0.40 m), nothing in between.
+fn open_room() -> Scenario {
+    Scenario::from_toml_str(
+        r#"
+name = "open"
+instruction = "Climb onto the platform."
+[bounds]
+min = [0.0, 0.0]
+max = [10.0, 6.0]
+[goal]
+object = "platform"
+[robot]
+start = { x = 1.0, y = 3.0, yaw_deg = 0.0 }
+sensing_range_m = 10.0
+[[objects]]
+id = "blue_box"
+kind = "box"
+colour = "blue"
+size_m = [0.6, 0.6, 0.21]
+position_m = [4.0, 3.0]
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [2.0, 2.0, 0.40]
+position_m = [8.0, 3.0]
+"#,
+        "open.toml",
+    )
+    .unwrap()
+}
+
+#[test]
+fn s1_blue_box_is_immovable_and_the_failed_push_changes_nothing() {
+    let s = Scenario::builtin("S1").unwrap();
+    let mut env = PerfectEnv::new(&s, 0);
+    env.observe();
+    let before = env.snapshot().unwrap();
+    let hash = env.world().state_hash();
+    let out = env.execute(&Primitive::push_to("blue_box", Target::point(5.5, 5.0)));
+    assert_eq!(
+        out.failure,
+        Some(FailureReason::Immovable),
+        "{}",
+        out.detail
+    );
+    let after = env.snapshot().unwrap();
+    assert_eq!(before.bodies, after.bodies);
+    assert_eq!(before.robot_center_m, after.robot_center_m);
+    assert_eq!(hash, env.world().state_hash());
+    assert!(out.duration_s > 0.0, "trying to push takes time");
+    assert!((env.time_s() - out.duration_s).abs() < 1e-12);
+    assert_eq!(env.executed(), 1);
+}
+
+#[test]
+fn climbing_the_platform_from_the_ground_fails_and_a_box_then_the_platform_works() {
+    let s = open_room();
+    let mut env = PerfectEnv::new(&s, 0);
+    env.observe();
+    assert!(
+        env.execute(&Primitive::walk_to(Target::beside("platform", Side::West)))
+            .is_success()
+    );
+    let out = env.execute(&Primitive::climb_onto("platform"));
+    assert_eq!(out.failure, Some(FailureReason::TooHigh), "{}", out.detail);
+    assert!(!env.goal_reached());
+
+    let mut env = PerfectEnv::new(&s, 0);
+    env.observe();
+    let out = env.execute(&Primitive::push_to(
+        "blue_box",
+        Target::beside("platform", Side::West),
+    ));
+    assert!(out.is_success(), "{}", out.detail);
+    assert!(env.execute(&Primitive::climb_onto("blue_box")).is_success());
+    assert_eq!(env.observe().robot.standing_on, Some(id("blue_box")));
+    let out = env.execute(&Primitive::climb_onto("platform"));
+    assert!(out.is_success(), "{}", out.detail);
+    assert!(env.goal_reached());
+    let r = env.observe().robot;
+    assert!((r.position_m.z - 0.40).abs() < 1e-9);
+    assert_eq!(env.executed(), 3);
+}
+
+#[test]
+fn rapier_follows_the_ground_truth_after_every_primitive() {
+    let s = open_room();
+    let mut env = PerfectEnv::new(&s, 0);
+    env.observe();
+    let out = env.execute(&Primitive::push_to(
+        "blue_box",
+        Target::beside("platform", Side::West),
+    ));
+    assert!(out.is_success(), "{}", out.detail);
+    let w = env.world();
+    let truth = w.object(&id("blue_box")).unwrap().center_m();
+    let rapier = w.rapier_center_m(&id("blue_box")).unwrap();
+    assert!(
+        (truth.x - rapier.x).abs() < 1e-5 && (truth.y - rapier.y).abs() < 1e-5,
+        "{truth:?} {rapier:?}"
+    );
+    // Scene queries see the box where it now is (the BVH was refreshed), and no longer where it was.
+    let hit = w.first_hit(Vec3::new(truth.x, 0.3, 0.1), Vec3::new(truth.x, 5.7, 0.1));
+    assert_eq!(hit.and_then(|(h, _)| h.cloned()), Some(id("blue_box")));
+    let old = w.first_hit(Vec3::new(4.0, 0.3, 0.1), Vec3::new(4.0, 5.7, 0.1));
+    assert_eq!(old.and_then(|(h, _)| h.cloned()), None);
+    // The robot's body too.
+    env.execute(&Primitive::climb_onto("blue_box"));
+    let robot = env.world().rapier_robot_center_m().unwrap();
+    assert!((robot.z - (0.21 + 0.20)).abs() < 1e-5, "{robot:?}");
+}
+
+#[test]
+fn unseen_objects_cannot_be_used_and_ground_truth_model_knows_everything() {
+    let s = Scenario::builtin("S2").unwrap();
+    let mut env = PerfectEnv::new(&s, 0);
+    let o = env.observe();
+    assert!(o.object(&id("green_box")).is_none());
+    let out = env.execute(&Primitive::climb_onto("green_box"));
+    assert_eq!(out.failure, Some(FailureReason::UnknownObject));
+    let out = env.execute(&Primitive::climb_onto("no_such_box"));
+    assert_eq!(out.failure, Some(FailureReason::UnknownObject));
+    let m = env.ground_truth_model();
+    assert_eq!(m.objects.len(), s.objects.len());
+    assert!(m.object(&id("green_box")).is_some());
+    assert_eq!(env.task().name, "S2");
+    assert_eq!(env.task().max_primitives, 10);
+}
+
+#[test]
+fn the_reference_plans_run_in_the_perfect_env() {
+    // Where every object of the best plan is seen before it is used, the plan executes as computed.
+    for name in ["S1", "S3", "S4"] {
+        let s = Scenario::builtin(name).unwrap();
+        let r = arbornav_sim::reference_plan(&s);
+        let mut env = PerfectEnv::new(&s, 1);
+        for p in &r.plans[0].primitives {
+            env.observe();
+            let out = env.execute(p);
+            assert!(out.is_success(), "{name}: {p}: {}", out.detail);
+        }
+        assert!(env.goal_reached(), "{name}");
+    }
+}
