@@ -34,10 +34,10 @@
 //! A failed primitive never changes the model. Everything is deterministic: objects are kept sorted by id
 //! and no hash-map order reaches a result.
 
-use crate::grid::{AreaGrid, Field, Occupancy, TOUCH_EPS_M, segment_hits_rect};
+use crate::grid::{AreaGrid, Field, Occupancy, TOUCH_EPS_M, point_in_area, segment_hits_rect};
 use crate::{
     FailureReason, Movability, ObjectId, ObjectKind, Observation, Primitive, Rect, RobotSpec,
-    RobotState, Target, TaskSpec, Vec2, Vec3, point_in_polygon,
+    RobotState, Target, TaskSpec, Vec2, Vec3,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -294,7 +294,7 @@ fn strictly_inside_convex(p: Vec2, hull: &[Vec2]) -> bool {
 
 /// Whether a convex shape lies inside the area: its vertices inside, and no area vertex inside it.
 fn convex_in_area(hull: &[Vec2], area: &[Vec2]) -> bool {
-    hull.iter().all(|p| point_in_polygon(*p, area))
+    hull.iter().all(|p| point_in_area(*p, area))
         && !area.iter().any(|v| strictly_inside_convex(*v, hull))
 }
 
@@ -396,6 +396,8 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         let occ = self
             .occ
             .get_or_insert_with(|| Occupancy::new(grid, model.inflated_obstacles(None)));
+        // Search mode: one lazily grown distance field answers every walk from this state (measured: faster
+        // than A* per query, which explores the whole component for an unreachable target).
         if self.memo.is_some() {
             let field = self.field.get_or_insert_with(|| occ.field(start));
             occ.field_distance(field, goal).map(|d| (d, Vec::new()))
@@ -812,7 +814,9 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         {
             return hit.map(|d| (d, Vec::new()));
         }
-        let occ = Occupancy::new(self.grid, m.inflated_obstacles(Some((bi, moved))));
+        let occ = self
+            .occ()
+            .with_moved(bi, moved.inflate(m.robot_spec.clearance_radius_m()));
         let result = if occ.point_free(to) {
             occ.path(from, to)
         } else {
@@ -966,7 +970,7 @@ impl SceneModel {
                 o.center() + n * offset
             }
         };
-        if !point_in_polygon(p, &self.area) {
+        if !point_in_area(p, &self.area) {
             return fail(
                 FailureReason::OutsideArea,
                 format!("target {} is outside the feasible area", fmt_pt(p)),

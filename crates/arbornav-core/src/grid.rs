@@ -11,8 +11,7 @@
 //! This module never allocates per cell more than a distance and a parent, and never panics on odd input:
 //! non-finite areas give a grid with no free cell.
 
-use crate::{Rect, Vec2, distance_to_polygon_boundary, point_in_polygon};
-use std::cmp::Ordering;
+use crate::{Rect, Vec2};
 use std::collections::BinaryHeap;
 
 /// Tolerance for "touching is allowed", metres.
@@ -29,6 +28,9 @@ pub(crate) struct AreaGrid {
     cell_m: f64,
     nx: usize,
     ny: usize,
+    /// Row stride of the storage: the cells are framed by a border of never-free cells, so that a free
+    /// cell's 8 neighbours are always valid indices.
+    stride: usize,
     inside: Vec<bool>,
     area: Vec<Vec2>,
     radius_m: f64,
@@ -53,6 +55,7 @@ impl AreaGrid {
                 cell_m,
                 nx: 0,
                 ny: 0,
+                stride: 2,
                 inside: Vec::new(),
                 area: Vec::new(),
                 radius_m,
@@ -78,7 +81,8 @@ impl AreaGrid {
             cell_m: cell,
             nx,
             ny,
-            inside: vec![false; nx * ny],
+            stride: nx + 2,
+            inside: vec![false; (nx + 2) * (ny + 2)],
             area: area.to_vec(),
             radius_m,
         };
@@ -86,7 +90,7 @@ impl AreaGrid {
             for i in 0..nx {
                 let c = grid.centre(i, j);
                 let ok = grid.disc_in_area(c);
-                if let Some(slot) = grid.inside.get_mut(j * nx + i) {
+                if let Some(slot) = grid.inside.get_mut((j + 1) * (nx + 2) + i + 1) {
                     *slot = ok;
                 }
             }
@@ -106,14 +110,16 @@ impl AreaGrid {
     }
 
     fn centre_of(&self, idx: usize) -> Vec2 {
-        self.centre(idx % self.nx.max(1), idx / self.nx.max(1))
+        let (i, j) = (idx % self.stride, idx / self.stride);
+        self.centre(i.saturating_sub(1), j.saturating_sub(1))
     }
 
     /// Whether the robot's clearance disc centred at `p` lies inside the feasible area.
     pub(crate) fn disc_in_area(&self, p: Vec2) -> bool {
-        p.is_finite()
-            && point_in_polygon(p, &self.area)
-            && distance_to_polygon_boundary(p, &self.area) + TOUCH_EPS_M >= self.radius_m
+        match polygon_probe(p, &self.area) {
+            Some((true, d2)) => d2.sqrt() + TOUCH_EPS_M >= self.radius_m,
+            _ => false,
+        }
     }
 
     /// The cell containing `p` (clamped to the grid), as signed indices.
@@ -132,7 +138,78 @@ impl AreaGrid {
 
     fn index(&self, i: i64, j: i64) -> Option<usize> {
         (i >= 0 && j >= 0 && (i as usize) < self.nx && (j as usize) < self.ny)
-            .then(|| j as usize * self.nx + i as usize)
+            .then(|| (j as usize + 1) * self.stride + i as usize + 1)
+    }
+
+    /// Storage offsets of the 8 neighbours, with for diagonals the two orthogonal ones it must not cut.
+    fn offsets(&self) -> [(isize, isize, isize); 8] {
+        let w = self.stride as isize;
+        [
+            (1, 0, 0),
+            (-1, 0, 0),
+            (w, 0, 0),
+            (-w, 0, 0),
+            (w + 1, 1, w),
+            (w - 1, -1, w),
+            (-w + 1, 1, -w),
+            (-w - 1, -1, -w),
+        ]
+    }
+}
+
+/// Even-odd membership of `p` in `poly` (points on an edge count as inside) and the squared distance to
+/// the boundary; `None` for a degenerate polygon or a non-finite point. Squared distances keep this free of
+/// `hypot`, which dominated the search's profile.
+pub(crate) fn polygon_probe(p: Vec2, poly: &[Vec2]) -> Option<(bool, f64)> {
+    let n = poly.len();
+    if n < 3 || !p.is_finite() {
+        return None;
+    }
+    let mut inside = false;
+    let mut d2 = f64::INFINITY;
+    let mut prev = poly[n - 1];
+    for &b in poly {
+        let a = prev;
+        prev = b;
+        let ab = b - a;
+        let len2 = ab.dot(ab);
+        let t = if len2 > 0.0 {
+            ((p - a).dot(ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q = a + ab * t - p;
+        d2 = d2.min(q.dot(q));
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+    }
+    Some((inside || d2 < 1e-18, d2))
+}
+
+/// Whether `p` lies inside `poly` or on its boundary.
+pub(crate) fn point_in_area(p: Vec2, poly: &[Vec2]) -> bool {
+    matches!(polygon_probe(p, poly), Some((true, _)))
+}
+
+/// Calls `f` with every cell whose centre lies strictly inside `r`.
+fn for_cells_inside(grid: &AreaGrid, r: &Rect, mut f: impl FnMut(usize)) {
+    if !(r.min.is_finite() && r.max.is_finite()) {
+        return;
+    }
+    let (i0, j0) = grid.cell_coords(r.min);
+    let (i1, j1) = grid.cell_coords(r.max);
+    for j in j0.max(0)..=j1 {
+        for i in i0.max(0)..=i1 {
+            if let Some(idx) = grid.index(i, j)
+                && strictly_inside(r, grid.centre_of(idx))
+            {
+                f(idx);
+            }
+        }
     }
 }
 
@@ -175,11 +252,40 @@ pub(crate) fn segment_hits_rect(a: Vec2, b: Vec2, r: &Rect) -> bool {
     t1 - t0 > 1e-12
 }
 
-/// A distance field from one start point over an [`Occupancy`].
+/// Path costs are integers of this many units per metre: exact, platform-independent arithmetic, and
+/// heap keys that pack into one `u64`. A diagonal step costs `round(√2 · cell)` units.
+const UNITS_PER_M: f64 = 10_000.0;
+const INF: u32 = u32::MAX;
+
+fn units(d_m: f64) -> u32 {
+    let u = (d_m * UNITS_PER_M).round();
+    if u.is_finite() && u >= 0.0 && u < f64::from(INF / 2) {
+        u as u32
+    } else {
+        INF / 2
+    }
+}
+
+fn metres(u: u64) -> f64 {
+    u as f64 / UNITS_PER_M
+}
+
+fn pack(key: u32, idx: usize) -> std::cmp::Reverse<u64> {
+    std::cmp::Reverse((u64::from(key) << 32) | idx as u64)
+}
+
+fn unpack(v: std::cmp::Reverse<u64>) -> (u32, usize) {
+    ((v.0 >> 32) as u32, (v.0 & 0xffff_ffff) as usize)
+}
+
+/// A distance field from one start point over an [`Occupancy`], grown lazily: a query settles cells
+/// (Dijkstra) only until the cells it needs are final.
 #[derive(Clone, Debug)]
 pub(crate) struct Field {
     start: Vec2,
-    dist: Vec<f64>,
+    dist: Vec<u32>,
+    settled: Vec<bool>,
+    heap: BinaryHeap<std::cmp::Reverse<u64>>,
     /// Obstacles that contained the start (ignored when leaving it).
     ignore: Vec<usize>,
 }
@@ -193,63 +299,51 @@ pub(crate) struct Occupancy<'g> {
     obstacles: Vec<Rect>,
 }
 
-#[derive(Clone, Copy, PartialEq)]
-struct HeapItem {
-    key: f64,
-    idx: u32,
-}
-impl Eq for HeapItem {}
-impl Ord for HeapItem {
-    fn cmp(&self, o: &Self) -> Ordering {
-        // reversed: BinaryHeap is a max-heap
-        o.key
-            .total_cmp(&self.key)
-            .then_with(|| o.idx.cmp(&self.idx))
-    }
-}
-impl PartialOrd for HeapItem {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-const NEIGHBOURS: [(i64, i64); 8] = [
-    (1, 0),
-    (-1, 0),
-    (0, 1),
-    (0, -1),
-    (1, 1),
-    (1, -1),
-    (-1, 1),
-    (-1, -1),
-];
-
 impl<'g> Occupancy<'g> {
     /// `obstacles` are footprints already inflated by the clearance radius.
     pub(crate) fn new(grid: &'g AreaGrid, obstacles: Vec<Rect>) -> Self {
         let mut free = grid.inside.clone();
         for r in &obstacles {
-            if !(r.min.is_finite() && r.max.is_finite()) {
-                continue;
-            }
-            let (i0, j0) = grid.cell_coords(r.min);
-            let (i1, j1) = grid.cell_coords(r.max);
-            for j in j0.max(0)..=j1 {
-                for i in i0.max(0)..=i1 {
-                    if let Some(idx) = grid.index(i, j)
-                        && strictly_inside(r, grid.centre_of(idx))
-                        && let Some(slot) = free.get_mut(idx)
-                    {
-                        *slot = false;
-                    }
+            for_cells_inside(grid, r, |idx| {
+                if let Some(slot) = free.get_mut(idx) {
+                    *slot = false;
                 }
-            }
+            });
         }
         Self {
             grid,
             free,
             obstacles,
         }
+    }
+
+    /// The same configuration with obstacle `k` replaced by `inflated`: only the two rectangles' cells are
+    /// recomputed.
+    pub(crate) fn with_moved(&self, k: usize, inflated: Rect) -> Self {
+        let mut out = self.clone();
+        let Some(old) = out.obstacles.get(k).copied() else {
+            return out;
+        };
+        if let Some(slot) = out.obstacles.get_mut(k) {
+            *slot = inflated;
+        }
+        let grid = self.grid;
+        let obstacles = &out.obstacles;
+        let free = &mut out.free;
+        for_cells_inside(grid, &old, |idx| {
+            let c = grid.centre_of(idx);
+            let ok = grid.inside.get(idx).copied().unwrap_or(false)
+                && !obstacles.iter().any(|r| strictly_inside(r, c));
+            if let Some(slot) = free.get_mut(idx) {
+                *slot = ok;
+            }
+        });
+        for_cells_inside(grid, &inflated, |idx| {
+            if let Some(slot) = free.get_mut(idx) {
+                *slot = false;
+            }
+        });
+        out
     }
 
     fn is_free(&self, idx: usize) -> bool {
@@ -313,140 +407,155 @@ impl<'g> Occupancy<'g> {
             .collect()
     }
 
-    fn step_ok(&self, i: i64, j: i64, di: i64, dj: i64) -> Option<usize> {
-        let n = self.grid.index(i + di, j + dj)?;
-        if !self.is_free(n) {
+    /// The neighbour of free cell `c` at storage offset `off`, if free and (diagonally) not cutting the
+    /// corner between the orthogonal neighbours at offsets `a` and `b`.
+    fn step(&self, c: usize, off: isize, a: isize, b: isize) -> Option<usize> {
+        let m = c.checked_add_signed(off)?;
+        if !self.is_free(m) {
             return None;
         }
-        if di != 0 && dj != 0 {
-            let a = self.grid.index(i + di, j)?;
-            let b = self.grid.index(i, j + dj)?;
-            if !(self.is_free(a) && self.is_free(b)) {
-                return None;
-            }
+        if a != 0
+            && !(self.is_free(c.checked_add_signed(a)?) && self.is_free(c.checked_add_signed(b)?))
+        {
+            return None;
         }
-        Some(n)
+        Some(m)
     }
 
-    /// Dijkstra from `start` over the whole free space.
+    fn step_costs(&self) -> (u32, u32) {
+        let cell = self.grid.cell_m;
+        (units(cell), units(cell * std::f64::consts::SQRT_2))
+    }
+
+    /// A lazily grown Dijkstra field from `start`.
     pub(crate) fn field(&self, start: Vec2) -> Field {
         let n = self.free.len();
-        let mut dist = vec![f64::INFINITY; n];
+        let mut dist = vec![INF; n];
         let ignore = self.start_ignore(start);
         let mut heap = BinaryHeap::new();
         for (idx, d) in self.connections(start, &ignore) {
+            let d = units(d);
             if let Some(slot) = dist.get_mut(idx)
                 && d < *slot
             {
                 *slot = d;
-                heap.push(HeapItem {
-                    key: d,
-                    idx: idx as u32,
-                });
-            }
-        }
-        let cell = self.grid.cell_m;
-        let diag = cell * std::f64::consts::SQRT_2;
-        let nx = self.grid.nx as i64;
-        while let Some(HeapItem { key, idx }) = heap.pop() {
-            let idx = idx as usize;
-            if key > dist.get(idx).copied().unwrap_or(f64::NEG_INFINITY) {
-                continue;
-            }
-            let (i, j) = ((idx as i64) % nx, (idx as i64) / nx);
-            for (di, dj) in NEIGHBOURS {
-                let Some(m) = self.step_ok(i, j, di, dj) else {
-                    continue;
-                };
-                let nd = key + if di != 0 && dj != 0 { diag } else { cell };
-                if let Some(slot) = dist.get_mut(m)
-                    && nd < *slot
-                {
-                    *slot = nd;
-                    heap.push(HeapItem {
-                        key: nd,
-                        idx: m as u32,
-                    });
-                }
+                heap.push(pack(d, idx));
             }
         }
         Field {
             start,
             dist,
+            settled: vec![false; n],
+            heap,
             ignore,
         }
     }
 
+    /// Settles cells of the field until `idx` is final or the free space is exhausted.
+    fn settle_until(&self, f: &mut Field, idx: usize) {
+        let (orth, diag) = self.step_costs();
+        let offs = self.grid.offsets();
+        while !f.settled.get(idx).copied().unwrap_or(true) {
+            let Some(top) = f.heap.pop() else { return };
+            let (key, c) = unpack(top);
+            if f.settled.get(c).copied().unwrap_or(true)
+                || key > f.dist.get(c).copied().unwrap_or(INF)
+            {
+                continue;
+            }
+            if let Some(s) = f.settled.get_mut(c) {
+                *s = true;
+            }
+            for (off, a, b) in offs {
+                let Some(m) = self.step(c, off, a, b) else {
+                    continue;
+                };
+                let nd = key.saturating_add(if a != 0 { diag } else { orth });
+                if let Some(slot) = f.dist.get_mut(m)
+                    && nd < *slot
+                {
+                    *slot = nd;
+                    f.heap.push(pack(nd, m));
+                }
+            }
+        }
+    }
+
     /// Length of the shortest path from the field's start to `target`, which the caller has checked free.
-    pub(crate) fn field_distance(&self, field: &Field, target: Vec2) -> Option<f64> {
-        let direct = field.start.distance(target);
-        let mut best = f64::INFINITY;
-        if direct <= 1.5 * self.grid.cell_m
-            && self.segment_clear(field.start, target, &field.ignore)
-        {
-            best = direct;
+    pub(crate) fn field_distance(&self, f: &mut Field, target: Vec2) -> Option<f64> {
+        let mut best = u64::MAX;
+        let direct = f.start.distance(target);
+        if direct <= 1.5 * self.grid.cell_m && self.segment_clear(f.start, target, &f.ignore) {
+            best = u64::from(units(direct));
         }
         for (idx, d) in self.connections(target, &[]) {
-            let via = field.dist.get(idx).copied().unwrap_or(f64::INFINITY) + d;
-            best = best.min(via);
+            self.settle_until(f, idx);
+            let at = f.dist.get(idx).copied().unwrap_or(INF);
+            if at != INF {
+                best = best.min(u64::from(at) + u64::from(units(d)));
+            }
         }
-        best.is_finite().then_some(best)
+        (best != u64::MAX).then(|| metres(best))
     }
 
     /// A* from `start` to `goal` (which the caller has checked free): the length and the waypoints (start,
-    /// cell centres with collinear runs merged, goal).
+    /// cell centres with collinear runs merged, goal). Same cost model as [`Occupancy::field_distance`].
     pub(crate) fn path(&self, start: Vec2, goal: Vec2) -> Option<(f64, Vec<Vec2>)> {
-        let direct = start.distance(goal);
         let ignore = self.start_ignore(start);
-        let mut best = f64::INFINITY;
+        let mut best = u64::MAX;
         let mut best_cell: Option<usize> = None;
+        let direct = start.distance(goal);
         if direct <= 1.5 * self.grid.cell_m && self.segment_clear(start, goal, &ignore) {
-            best = direct;
+            best = u64::from(units(direct));
         }
-        let goal_links = self.connections(goal, &[]);
-        if goal_links.is_empty() && !best.is_finite() {
+        let goal_links: Vec<(usize, u32)> = self
+            .connections(goal, &[])
+            .into_iter()
+            .map(|(c, d)| (c, units(d)))
+            .collect();
+        if goal_links.is_empty() && best == u64::MAX {
             return None;
         }
         let n = self.free.len();
-        let mut dist = vec![f64::INFINITY; n];
+        let mut dist = vec![INF; n];
         let mut parent = vec![NO_PARENT; n];
         let mut heap = BinaryHeap::new();
-        let h = |idx: usize| self.grid.centre_of(idx).distance(goal);
+        // admissible: a little below the straight-line distance, which grid steps never beat by more
+        let h = |idx: usize| {
+            let d = self.grid.centre_of(idx) - goal;
+            units(d.dot(d).sqrt() * 0.9998)
+        };
         for (idx, d) in self.connections(start, &ignore) {
+            let d = units(d);
             if let Some(slot) = dist.get_mut(idx)
                 && d < *slot
             {
                 *slot = d;
-                heap.push(HeapItem {
-                    key: d + h(idx),
-                    idx: idx as u32,
-                });
+                heap.push(pack(d.saturating_add(h(idx)), idx));
             }
         }
-        let cell = self.grid.cell_m;
-        let diag = cell * std::f64::consts::SQRT_2;
-        let nx = self.grid.nx as i64;
-        while let Some(HeapItem { key, idx }) = heap.pop() {
-            if key >= best - 1e-12 {
+        let (orth, diag) = self.step_costs();
+        let offs = self.grid.offsets();
+        while let Some(top) = heap.pop() {
+            let (key, idx) = unpack(top);
+            if u64::from(key) >= best {
                 break;
             }
-            let idx = idx as usize;
-            let g = dist.get(idx).copied().unwrap_or(f64::INFINITY);
-            if key > g + h(idx) + 1e-9 {
+            let g = dist.get(idx).copied().unwrap_or(INF);
+            if g == INF || key > g.saturating_add(h(idx)) {
                 continue;
             }
             if let Some((_, d)) = goal_links.iter().find(|(c, _)| *c == idx)
-                && g + d < best
+                && u64::from(g) + u64::from(*d) < best
             {
-                best = g + d;
+                best = u64::from(g) + u64::from(*d);
                 best_cell = Some(idx);
             }
-            let (i, j) = ((idx as i64) % nx, (idx as i64) / nx);
-            for (di, dj) in NEIGHBOURS {
-                let Some(m) = self.step_ok(i, j, di, dj) else {
+            for (off, a, b) in offs {
+                let Some(m) = self.step(idx, off, a, b) else {
                     continue;
                 };
-                let nd = g + if di != 0 && dj != 0 { diag } else { cell };
+                let nd = g.saturating_add(if a != 0 { diag } else { orth });
                 if let Some(slot) = dist.get_mut(m)
                     && nd < *slot
                 {
@@ -454,14 +563,11 @@ impl<'g> Occupancy<'g> {
                     if let Some(p) = parent.get_mut(m) {
                         *p = idx as u32;
                     }
-                    heap.push(HeapItem {
-                        key: nd + h(m),
-                        idx: m as u32,
-                    });
+                    heap.push(pack(nd.saturating_add(h(m)), m));
                 }
             }
         }
-        if !best.is_finite() {
+        if best == u64::MAX {
             return None;
         }
         let mut cells = Vec::new();
@@ -482,7 +588,7 @@ impl<'g> Occupancy<'g> {
         pts.push(start);
         pts.extend(cells);
         pts.push(goal);
-        Some((best, simplify(pts)))
+        Some((metres(best), simplify(pts)))
     }
 }
 
@@ -560,8 +666,8 @@ mod tests {
         let (len, pts) = occ.path(a, b).unwrap();
         assert!(len > 4.0, "must go around the wall's north end, got {len}");
         assert!(pts.iter().any(|p| p.y > 3.2));
-        let f = occ.field(a);
-        let d = occ.field_distance(&f, b).unwrap();
+        let mut f = occ.field(a);
+        let d = occ.field_distance(&mut f, b).unwrap();
         assert!((d - len).abs() < 1e-6, "{d} vs {len}");
         for w in pts.windows(2) {
             assert!(!segment_hits_rect(w[0], w[1], &wall));

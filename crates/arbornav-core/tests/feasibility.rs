@@ -89,7 +89,8 @@ fn walking_goes_around_an_obstacle() {
         len > 5.5,
         "the path must go round the wall's north end, length {len}"
     );
-    assert!((e.duration_s - len / RobotSpec::default().walk_speed_m_s).abs() < 1e-6);
+    // path costs are integer grid costs: within 0.1 % of the waypoints' length
+    assert!((e.duration_s * RobotSpec::default().walk_speed_m_s - len).abs() < 1e-3 * len);
     assert!(e.robot_path.iter().any(|p| p.y > 3.2));
     let path = m
         .walk_path(Vec2::new(1.0, 1.0), Vec2::new(5.0, 1.0))
