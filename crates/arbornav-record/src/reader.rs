@@ -9,7 +9,7 @@ use crate::timeline::timeline_line;
 use crate::topics::*;
 use arbornav_core::{NodeId, Primitive, SkillOutcome, TaskSpec, WorldSnapshot};
 use arbornav_llm::{ChatRequest, ChatResponse};
-use arbornav_planner::{EpisodeEvent, EpisodeSummary, LlmCallRecord, LogLevel, TimedEvent};
+use arbornav_planner::{EpisodeEvent, EpisodeSummary, LlmCallRecord, TimedEvent};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde_json::Value;
@@ -32,8 +32,8 @@ pub struct ExecutedPrimitive {
 pub struct RecordedEpisode {
     /// The metadata, with `scenario_text` from the attachment.
     pub meta: RecordingMeta,
-    /// The episode's events in recorded order, rebuilt from the arbornav channels (`/log` gives the
-    /// planner's `Log` events at nanosecond precision; the recorder's own timeline lines are not events).
+    /// The episode's events in recorded order, exactly as recorded, rebuilt from the arbornav JSON
+    /// channels (`/log` is a readable view only).
     pub events: Vec<TimedEvent>,
     /// Every language-model call, in order.
     pub llm_calls: Vec<LlmCallRecord>,
@@ -177,6 +177,7 @@ fn tag_of(topic: &str) -> Option<&'static str> {
         TOPIC_REPLANS => "replanned",
         TOPIC_PRIMITIVES => "executed",
         TOPIC_SUMMARY => "finished",
+        TOPIC_LOG_JSON => "log",
         _ => return None,
     })
 }
@@ -207,14 +208,6 @@ impl Scan {
                 if let Some(tag) = tag_of(&topic) {
                     match decode_json_event(&data, tag) {
                         Ok(event) => self.events.push(event),
-                        Err(e) => self
-                            .notes
-                            .push(format!("{topic} message {index} skipped: {e}")),
-                    }
-                } else if topic == TOPIC_LOG {
-                    match decode_log(&data, header.log_time) {
-                        Ok(Some(event)) => self.events.push(event),
-                        Ok(None) => {}
                         Err(e) => self
                             .notes
                             .push(format!("{topic} message {index} skipped: {e}")),
@@ -299,27 +292,4 @@ fn decode_json_event(data: &[u8], tag: &str) -> Result<TimedEvent, String> {
     let event: EpisodeEvent =
         serde_json::from_value(value).map_err(|e| format!("not a `{tag}` event: {e}"))?;
     Ok(TimedEvent { time_s, event })
-}
-
-/// The planner's log lines (not the recorder's timeline lines) become `Log` events again.
-fn decode_log(data: &[u8], log_time_ns: u64) -> Result<Option<TimedEvent>, String> {
-    use foxglove::messages::{Log, log::Level};
-    let log =
-        <Log as prost::Message>::decode(data).map_err(|e| format!("not a foxglove.Log: {e}"))?;
-    if log.name != LOG_NAME_PLANNER {
-        return Ok(None);
-    }
-    let level = match Level::try_from(log.level) {
-        Ok(Level::Debug) => LogLevel::Debug,
-        Ok(Level::Warning) => LogLevel::Warning,
-        Ok(Level::Error | Level::Fatal) => LogLevel::Error,
-        _ => LogLevel::Info,
-    };
-    Ok(Some(TimedEvent {
-        time_s: log_time_ns as f64 / 1e9,
-        event: EpisodeEvent::Log {
-            level,
-            message: log.message,
-        },
-    }))
 }

@@ -69,7 +69,7 @@ struct Open {
     _context: Arc<Context>,
 }
 
-const JSON_TOPICS: [&str; 9] = [
+const JSON_TOPICS: [&str; 10] = [
     TOPIC_TASK,
     TOPIC_BELIEFS_JSON,
     TOPIC_TREE,
@@ -79,6 +79,7 @@ const JSON_TOPICS: [&str; 9] = [
     TOPIC_ARBORIST,
     TOPIC_REPLANS,
     TOPIC_SUMMARY,
+    TOPIC_LOG_JSON,
 ];
 
 fn writer_error(action: &'static str, path: &Path, source: FoxgloveError) -> RecordError {
@@ -389,6 +390,7 @@ impl Open {
                 flush = true;
             }
             EpisodeEvent::Log { level, message } => {
+                self.json(TOPIC_LOG_JSON, event, ns);
                 self.log_line(*level, message.clone(), LOG_NAME_PLANNER, ns);
             }
             EpisodeEvent::Finished(_) => {

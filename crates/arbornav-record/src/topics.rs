@@ -32,6 +32,8 @@ pub const TOPIC_ARBORIST: &str = "/arborist";
 pub const TOPIC_REPLANS: &str = "/replans";
 /// Planner log lines and a readable timeline (`foxglove.Log`).
 pub const TOPIC_LOG: &str = "/log";
+/// The planner's own log events as JSON (`arbornav.Log`), exact for replays.
+pub const TOPIC_LOG_JSON: &str = "/log/json";
 /// The episode's result (`arbornav.EpisodeSummary`).
 pub const TOPIC_SUMMARY: &str = "/summary";
 
@@ -129,7 +131,13 @@ pub const TOPICS: &[TopicInfo] = &[
         topic: TOPIC_LOG,
         encoding: "protobuf",
         schema_name: "foxglove.Log",
-        written_on: "log; and one timeline line for started, failed llm_call, advice, arborist, replanned, executed, finished",
+        written_on: "every event except tree (the planner's log events and a timeline line for the others)",
+    },
+    TopicInfo {
+        topic: TOPIC_LOG_JSON,
+        encoding: "json",
+        schema_name: "arbornav.Log",
+        written_on: "log",
     },
     TopicInfo {
         topic: TOPIC_SUMMARY,
@@ -151,6 +159,7 @@ pub fn json_schema(topic: &str) -> Option<Value> {
         TOPIC_ARBORIST => arborist(),
         TOPIC_REPLANS => replanned(),
         TOPIC_SUMMARY => summary(),
+        TOPIC_LOG_JSON => log(),
         _ => return None,
     };
     let name = TOPICS
@@ -512,6 +521,19 @@ fn replanned() -> Body {
     (
         vec![("step", int()), ("reason", string())],
         vec!["step", "reason"],
+    )
+}
+
+fn log() -> Body {
+    (
+        vec![
+            (
+                "level",
+                json!({"type": "string", "enum": ["debug", "info", "warning", "error"]}),
+            ),
+            ("message", string()),
+        ],
+        vec!["level", "message"],
     )
 }
 

@@ -105,7 +105,7 @@ pub fn world(time_s: f64, robot: Vec3, red_box_x: f64) -> WorldSnapshot {
                 "wall",
                 ObjectKind::Wall,
                 "grey",
-                Vec3::new(0.2, 1.5, 1.0),
+                Vec3::new(0.2, 1.8000000000000003, 1.0),
                 Vec3::new(3.0, -1.2, 0.5),
             ),
         ],
@@ -232,8 +232,15 @@ fn node(
         parent: parent.map(NodeId),
         primitive: p,
         status,
-        r: 0.5,
-        q,
+        // Values the default serde_json float parser reads 1 ulp off (seen in real planner traces).
+        r: if id == 1 { -0.45 } else { 0.5 },
+        q: if id == 2 {
+            0.9390000000000001
+        } else if id == 1 {
+            0.39510000000000006
+        } else {
+            q
+        },
         executable: true,
         terminal: id == 4,
     }
@@ -289,8 +296,8 @@ pub fn tree(reason: &str, current: u32, executed: u32) -> TreeSnapshot {
 }
 
 /// About 60 events of a tree-method episode on S1: a proposal, an evaluation, a failed LLM call, a failed
-/// push, advisor and arborist, a replan, and success on the platform. Times are multiples of 1/4 s, so
-/// that they survive the nanosecond log times exactly.
+/// push, advisor and arborist, a replan, and success on the platform. Times and latencies are not round
+/// decimals (2.6 s steps sum to 7.800000000000001), so exact round trips of floats are tested.
 pub fn trace() -> Vec<TimedEvent> {
     let mut ev = Vec::new();
     let mut push = |t: f64, e: EpisodeEvent| {
@@ -336,7 +343,7 @@ pub fn trace() -> Vec<TimedEvent> {
             "proposer",
             r#"{"plans":[["push_to red_box"]]}"#,
             true,
-            1250,
+            1187,
         )),
     );
     push(0.0, EpisodeEvent::Tree(tree("proposed", 0, 0)));
@@ -375,7 +382,7 @@ pub fn trace() -> Vec<TimedEvent> {
     ];
     let mut t = 0.0;
     for (step, primitive, failure, robot_x) in steps {
-        t += 2.5;
+        t += 2.6;
         let red_x = if step >= 3 { 3.75 } else { 2.0 };
         let level = match step {
             5 => 0.18,
@@ -426,7 +433,12 @@ pub fn trace() -> Vec<TimedEvent> {
         };
         push(
             t,
-            EpisodeEvent::LlmCall(llm("advisor", r#"{"replan":false}"#, step != 4, 250)),
+            EpisodeEvent::LlmCall(llm(
+                "advisor",
+                r#"{"replan":false}"#,
+                step != 4,
+                117 + u64::from(step),
+            )),
         );
         push(
             t,
@@ -545,7 +557,7 @@ pub fn expected_counts(trace: &[TimedEvent]) -> BTreeMap<String, u64> {
                     }
                 }
             }
-            EpisodeEvent::Log { .. } => {}
+            EpisodeEvent::Log { .. } => add("/log/json"),
             EpisodeEvent::Finished(_) => add("/summary"),
         }
         // Every event but the tree gives one /log line (the planner's own or a timeline line).
