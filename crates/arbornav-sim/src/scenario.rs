@@ -454,8 +454,13 @@ impl Scenario {
         let mut s = String::new();
         let _ = writeln!(s, "{} ({})", self.name, self.origin);
         let _ = writeln!(s, "Instruction: {}", self.instruction);
-        if !self.description.trim().is_empty() {
-            let _ = writeln!(s, "About: {}", self.description.trim());
+        let about = self
+            .description
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
+        if !about.is_empty() {
+            let _ = writeln!(s, "About: {about}");
         }
         let b = self.bounds;
         let _ = writeln!(
@@ -520,13 +525,16 @@ impl Scenario {
                     } else {
                         String::new()
                     };
-                    format!("; hidden truth: {m}{bias}")
+                    format!(
+                        "; {:.1} kg, friction {:.2}; hidden truth: {m}{bias}",
+                        o.mass_kg, o.friction
+                    )
                 }
                 _ => String::new(),
             };
             let _ = writeln!(
                 s,
-                "  - {:<14} {:<8} {:<7} {:.2} x {:.2} x {:.2} m, centre ({:.2}, {:.2}), spans x {:.2}..{:.2}, y {:.2}..{:.2}; {:.1} kg, friction {:.2}{}",
+                "  - {:<14} {:<8} {:<7} {:.2} x {:.2} x {:.2} m, centre ({:.2}, {:.2}), spans x {:.2}..{:.2}, y {:.2}..{:.2}{}",
                 o.id.as_str(),
                 o.kind.as_str(),
                 o.colour,
@@ -539,8 +547,6 @@ impl Scenario {
                 fp.max.x,
                 fp.min.y,
                 fp.max.y,
-                o.mass_kg,
-                o.friction,
                 hidden
             );
         }
