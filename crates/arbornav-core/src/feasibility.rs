@@ -891,8 +891,10 @@ impl SceneModel {
         self.objects.iter().position(|o| &o.id == id)
     }
 
-    pub(crate) fn area_grid(&self) -> AreaGrid {
-        AreaGrid::new(
+    /// The walking grid of this model's area, shared through a small per-thread cache: the simulator and
+    /// the planner check many primitives in the same area.
+    pub(crate) fn area_grid(&self) -> std::rc::Rc<AreaGrid> {
+        AreaGrid::cached(
             &self.area,
             self.walk_cell_m,
             self.robot_spec.clearance_radius_m(),

@@ -12,7 +12,9 @@
 //! non-finite areas give a grid with no free cell.
 
 use crate::{Rect, Vec2};
+use std::cell::RefCell;
 use std::collections::BinaryHeap;
+use std::rc::Rc;
 
 /// Tolerance for "touching is allowed", metres.
 pub(crate) const TOUCH_EPS_M: f64 = 1e-6;
@@ -96,6 +98,35 @@ impl AreaGrid {
             }
         }
         grid
+    }
+
+    /// [`AreaGrid::new`] through a per-thread cache of the last few grids, keyed by the exact bits of the
+    /// area, the cell size and the radius (so a hit is the grid `new` would build).
+    pub(crate) fn cached(area: &[Vec2], cell_m: f64, radius_m: f64) -> Rc<AreaGrid> {
+        const KEEP: usize = 4;
+        thread_local! {
+            static GRIDS: RefCell<Vec<(Vec<u64>, Rc<AreaGrid>)>> = const { RefCell::new(Vec::new()) };
+        }
+        let mut key: Vec<u64> = Vec::with_capacity(2 * area.len() + 2);
+        key.push(cell_m.to_bits());
+        key.push(radius_m.to_bits());
+        for p in area {
+            key.push(p.x.to_bits());
+            key.push(p.y.to_bits());
+        }
+        GRIDS.with(|cell| {
+            let mut grids = cell.borrow_mut();
+            if let Some(pos) = grids.iter().position(|(k, _)| *k == key) {
+                let hit = grids.remove(pos);
+                let grid = Rc::clone(&hit.1);
+                grids.insert(0, hit);
+                return grid;
+            }
+            let grid = Rc::new(AreaGrid::new(area, cell_m, radius_m));
+            grids.insert(0, (key, Rc::clone(&grid)));
+            grids.truncate(KEEP);
+            grid
+        })
     }
 
     pub(crate) fn cell_m(&self) -> f64 {

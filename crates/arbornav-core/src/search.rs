@@ -56,7 +56,9 @@ pub struct SearchLimits {
     pub max_plans: usize,
     /// Most states expanded before giving up (the result is then not `complete`).
     pub max_expansions: usize,
-    /// Plans up to this many primitives longer than the shortest are also collected.
+    /// Plans up to this many primitives longer than the shortest are also collected (best effort: only
+    /// when the shortest plans do not fill `max_plans`, within at most twice the expansions that proving
+    /// the shortest length took, at least 200).
     pub slack_len: usize,
 }
 
@@ -443,11 +445,13 @@ struct Search<'a> {
     goal: usize,
     min_finish: usize,
     limits: &'a SearchLimits,
-    grid: crate::grid::AreaGrid,
+    grid: std::rc::Rc<crate::grid::AreaGrid>,
     memo: WalkMemo,
     /// Every push from a state, by state key.
     expansions: HashMap<Vec<i64>, Vec<Child>>,
     expanded: usize,
+    /// `expanded` may not exceed this.
+    budget: usize,
 }
 
 impl Search<'_> {
@@ -471,7 +475,7 @@ impl Search<'_> {
         'layers: while !layer.is_empty() && depth + self.min_finish <= bound {
             let mut next = Vec::new();
             for &idx in &layer {
-                if self.expanded >= self.limits.max_expansions {
+                if self.expanded >= self.budget {
                     within_budget = false;
                     break 'layers;
                 }
@@ -606,24 +610,33 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
         memo: WalkMemo::new(),
         expansions: HashMap::new(),
         expanded: 0,
+        budget: limits.max_expansions,
     };
     for bound in min_finish..=limits.max_len {
-        let (mut plans, ok) = search.bounded(model, bound);
-        if ok && !plans.is_empty() && limits.slack_len > 0 {
-            let wider = (bound + limits.slack_len).min(limits.max_len);
-            if wider > bound {
-                let (more, ok_more) = search.bounded(model, wider);
-                plans = more;
-                result.complete = ok_more;
-            }
-        }
+        let (plans, ok) = search.bounded(model, bound);
         if !ok {
+            // out of budget: what was found is valid but not proven shortest
             result.complete = false;
-        }
-        if !plans.is_empty() || !ok {
             result.plans = sorted(plans, limits.max_plans);
             break;
         }
+        if plans.is_empty() {
+            continue;
+        }
+        let mut plans = sorted(plans, limits.max_plans);
+        let wider = (bound + limits.slack_len).min(limits.max_len);
+        // Near-best plans: only when the shortest ones do not fill `max_plans` already (longer plans sort
+        // after them), and on a budget of its own so that alternatives never cost more than a few times
+        // the proof of the shortest length.
+        if wider > bound && plans.len() < limits.max_plans {
+            let used = search.expanded;
+            search.budget = limits.max_expansions.min(used + used.max(100) * 2);
+            let (more, _) = search.bounded(model, wider);
+            plans.extend(more);
+            plans = sorted(plans, limits.max_plans);
+        }
+        result.plans = plans;
+        break;
     }
     result.expanded = search.expanded;
     result
