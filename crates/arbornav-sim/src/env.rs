@@ -83,7 +83,8 @@ impl PerfectEnv {
                         .learn_movability(object, Movability::Immovable);
                 }
                 self.time_s += infeasible.duration_s;
-                SkillOutcome::failed(infeasible.reason, infeasible.detail, infeasible.duration_s)
+                let detail = self.hide_unseen(&infeasible.detail);
+                SkillOutcome::failed(infeasible.reason, detail, infeasible.duration_s)
             }
             Ok(effect) => {
                 if let Some((id, to)) = &effect.moved {
@@ -96,9 +97,28 @@ impl PerfectEnv {
                 }
                 self.world.set_robot(effect.robot.clone());
                 self.time_s += effect.duration_s;
-                SkillOutcome::succeeded(effect.detail, effect.duration_s)
+                let detail = self.hide_unseen(&effect.detail);
+                SkillOutcome::succeeded(detail, effect.duration_s)
             }
         }
+    }
+
+    /// The ground-truth rules explain failures with object names ("would overlap green_box"); an object the
+    /// robot has not seen must not leak to the planner that way, so its name becomes "an unseen obstacle".
+    fn hide_unseen(&self, detail: &str) -> String {
+        let mut unseen: Vec<&str> = self
+            .world
+            .objects()
+            .map(|o| o.id.as_str())
+            .filter(|id| !self.perception.knows(&(*id).into()))
+            .collect();
+        // Longest first, so that `box_10` is replaced before `box_1` could match inside it.
+        unseen.sort_by(|a, b| b.len().cmp(&a.len()).then(a.cmp(b)));
+        let mut text = detail.to_string();
+        for id in unseen {
+            text = replace_word(&text, id, "an unseen obstacle");
+        }
+        text
     }
 }
 
@@ -155,4 +175,40 @@ pub fn reference_plan(scenario: &Scenario) -> SearchResult {
     let task = scenario.task();
     let model = ground_truth_model(&task, &world);
     shortest_plans(&model, &task.goal_object, &SearchLimits::default())
+}
+
+/// Replaces whole-word occurrences of `word` (an object id: letters, digits, `_`, `-`).
+fn replace_word(text: &str, word: &str, with: &str) -> String {
+    if word.is_empty() {
+        return text.to_string();
+    }
+    let is_id_char = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(word) {
+        let (before, after) = rest.split_at(i);
+        let tail = &after[word.len()..];
+        let starts_word = !before.chars().next_back().is_some_and(is_id_char);
+        let ends_word = !tail.chars().next().is_some_and(is_id_char);
+        out.push_str(before);
+        out.push_str(if starts_word && ends_word { with } else { word });
+        rest = tail;
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::replace_word;
+
+    #[test]
+    fn only_whole_ids_are_replaced() {
+        assert_eq!(
+            replace_word("box_1 hits box_10", "box_1", "X"),
+            "X hits box_10"
+        );
+        assert_eq!(replace_word("(green_box)", "green_box", "X"), "(X)");
+        assert_eq!(replace_word("", "a", "X"), "");
+    }
 }

@@ -155,3 +155,47 @@ fn the_reference_plans_run_in_the_perfect_env() {
         assert!(env.goal_reached(), "{name}");
     }
 }
+
+#[test]
+fn failure_messages_do_not_name_objects_the_robot_has_not_seen() {
+    let s = Scenario::from_toml_str(
+        r#"
+name = "ghost"
+instruction = "Climb onto the platform."
+[bounds]
+min = [0.0, 0.0]
+max = [10.0, 6.0]
+[goal]
+object = "platform"
+[robot]
+start = { x = 1.0, y = 3.0, yaw_deg = 0.0 }
+sensing_range_m = 10.0
+[[objects]]
+id = "screen"
+kind = "wall"
+colour = "grey"
+size_m = [0.2, 0.8, 1.0]
+position_m = [3.1, 3.0]
+[[objects]]
+id = "ghost_box"
+kind = "box"
+colour = "green"
+size_m = [0.6, 0.6, 0.20]
+position_m = [5.0, 3.0]
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [2.0, 2.0, 0.40]
+position_m = [8.0, 1.2]
+"#,
+        "ghost.toml",
+    )
+    .unwrap();
+    let mut env = PerfectEnv::new(&s, 0);
+    assert!(env.observe().object(&id("ghost_box")).is_none());
+    let out = env.execute(&Primitive::walk_to(Target::point(5.0, 3.0)));
+    assert_eq!(out.failure, Some(FailureReason::Blocked), "{}", out.detail);
+    assert!(!out.detail.contains("ghost_box"), "{}", out.detail);
+    assert!(out.detail.contains("an unseen obstacle"), "{}", out.detail);
+}
