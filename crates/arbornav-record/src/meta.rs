@@ -79,6 +79,32 @@ impl RecordingMeta {
         self
     }
 
+    /// A file name for this episode's recording: `S1-tree-seed3.mcap` (characters other than ASCII
+    /// letters, digits, `-`, `_` and `.` in the scenario name become `_`).
+    pub fn file_name(&self) -> String {
+        let scenario: String = self
+            .scenario
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        format!("{scenario}-{}-seed{}.mcap", self.method.as_str(), self.seed)
+    }
+
+    /// Name of the scenario attachment, if there is a scenario text to attach.
+    pub(crate) fn attachment_name(&self) -> Option<String> {
+        self.scenario_text.as_ref().map(|_| {
+            self.scenario_file_name
+                .clone()
+                .unwrap_or_else(|| "scenario.txt".to_string())
+        })
+    }
+
     /// The key/value pairs of the metadata record.
     pub(crate) fn to_metadata(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::new();
@@ -88,8 +114,8 @@ impl RecordingMeta {
         m.insert("seed".to_string(), self.seed.to_string());
         m.insert("backend".to_string(), self.backend.clone());
         m.insert("model".to_string(), self.model.clone());
-        if let Some(name) = &self.scenario_file_name {
-            m.insert("scenario_file".to_string(), name.clone());
+        if let Some(name) = self.attachment_name() {
+            m.insert("scenario_file".to_string(), name);
         }
         for (component, version) in &self.versions {
             m.insert(format!("{VERSION_PREFIX}{component}"), version.clone());
@@ -166,7 +192,19 @@ mod tests {
             map.get("version.arbornav").map(String::as_str),
             Some("0.1.0")
         );
-        assert_eq!(RecordingMeta::from_metadata(&map), Ok(meta));
+        assert_eq!(RecordingMeta::from_metadata(&map), Ok(meta.clone()));
+        assert_eq!(meta.file_name(), "S2-tree-seed7.mcap");
+        let odd = RecordingMeta {
+            scenario: "my scene/1".into(),
+            ..meta
+        };
+        assert_eq!(odd.file_name(), "my_scene_1-tree-seed7.mcap");
+        assert_eq!(
+            odd.with_scenario_file("a.toml", "x")
+                .attachment_name()
+                .as_deref(),
+            Some("a.toml")
+        );
     }
 
     #[test]

@@ -127,11 +127,7 @@ impl McapRecorder {
         writer
             .write_metadata(METADATA_NAME, meta.to_metadata())
             .map_err(|e| writer_error("write the metadata of", &path, e))?;
-        if let Some(text) = &meta.scenario_text {
-            let name = meta
-                .scenario_file_name
-                .clone()
-                .unwrap_or_else(|| "scenario.txt".to_string());
+        if let (Some(text), Some(name)) = (&meta.scenario_text, meta.attachment_name()) {
             let attachment = McapAttachment {
                 log_time: 0,
                 create_time: 0,

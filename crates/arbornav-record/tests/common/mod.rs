@@ -295,7 +295,7 @@ pub fn tree(reason: &str, current: u32, executed: u32) -> TreeSnapshot {
     }
 }
 
-/// About 60 events of a tree-method episode on S1: a proposal, an evaluation, a failed LLM call, a failed
+/// 43 events of a tree-method episode on S1: a proposal, an evaluation, a failed LLM call, a failed
 /// push, advisor and arborist, a replan, and success on the platform. Times and latencies are not round
 /// decimals (2.6 s steps sum to 7.800000000000001), so exact round trips of floats are tested.
 pub fn trace() -> Vec<TimedEvent> {
