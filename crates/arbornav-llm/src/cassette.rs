@@ -292,26 +292,51 @@ impl<M: ChatModel> ChatModel for RecordingModel<M> {
 
 type Answer = Result<ChatResponse, RecordedError>;
 
+/// A recorded call: the model it was made to (`None`: the replay model's), the request, the answer.
+#[derive(Debug)]
+struct Recorded {
+    model: Option<String>,
+    request: ChatRequest,
+    answer: Answer,
+}
+
 /// A [`ChatModel`] that answers from recorded calls, by [`request_hash`]. Identical requests recorded
 /// several times are answered in recording order; past the last one, the last answer repeats.
 #[derive(Debug)]
 pub struct ReplayModel {
     model: String,
-    by_hash: BTreeMap<String, Vec<Answer>>,
+    recorded: Vec<Recorded>,
+    /// Hash → indices into `recorded`, in recording order.
+    by_hash: BTreeMap<String, Vec<usize>>,
     cursors: Mutex<BTreeMap<String, usize>>,
 }
 
 impl ReplayModel {
-    /// Answers from a cassette file. Requests are hashed with the model of the file's first entry
-    /// (override with [`ReplayModel::with_model`]).
+    fn build(model: String, recorded: Vec<Recorded>) -> Self {
+        let mut by_hash: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+        for (i, r) in recorded.iter().enumerate() {
+            let hash = request_hash(r.model.as_deref().unwrap_or(&model), &r.request);
+            by_hash.entry(hash).or_default().push(i);
+        }
+        Self {
+            model,
+            recorded,
+            by_hash,
+            cursors: Mutex::new(BTreeMap::new()),
+        }
+    }
+
+    /// Answers from a cassette file. Each entry is keyed with the model it was recorded for; incoming
+    /// requests are hashed with the model of the file's first entry (override with
+    /// [`ReplayModel::with_model`]).
     pub fn from_file(path: &Path) -> Result<Self, LlmError> {
         Ok(Self::from_entries(Cassette::read(path)?))
     }
 
-    /// Answers from cassette entries.
+    /// Answers from cassette entries (see [`ReplayModel::from_file`]).
     pub fn from_entries(entries: impl IntoIterator<Item = CassetteEntry>) -> Self {
         let mut model = None;
-        let mut by_hash: BTreeMap<String, Vec<Answer>> = BTreeMap::new();
+        let mut recorded = Vec::new();
         for e in entries {
             model.get_or_insert_with(|| e.model.clone());
             let answer = match (e.response, e.error) {
@@ -321,41 +346,33 @@ impl ReplayModel {
                     message: "recorded call has neither response nor error".into(),
                 }),
             };
-            by_hash
-                .entry(request_hash(&e.model, &e.request))
-                .or_default()
-                .push(answer);
+            recorded.push(Recorded {
+                model: Some(e.model),
+                request: e.request,
+                answer,
+            });
         }
-        Self {
-            model: model.unwrap_or_default(),
-            by_hash,
-            cursors: Mutex::new(BTreeMap::new()),
-        }
+        Self::build(model.unwrap_or_default(), recorded)
     }
 
-    /// Answers from (request, response) pairs made to `model` (e.g. rebuilt from a recorded episode).
-    pub fn from_pairs(
-        model: &str,
-        pairs: impl IntoIterator<Item = (ChatRequest, ChatResponse)>,
-    ) -> Self {
-        let mut by_hash: BTreeMap<String, Vec<Answer>> = BTreeMap::new();
-        for (request, response) in pairs {
-            by_hash
-                .entry(request_hash(model, &request))
-                .or_default()
-                .push(Ok(response));
-        }
-        Self {
-            model: model.to_owned(),
-            by_hash,
-            cursors: Mutex::new(BTreeMap::new()),
-        }
+    /// Answers from (request, response) pairs (e.g. rebuilt from a recorded episode). They count as made
+    /// to the replay model's id: set it with [`ReplayModel::with_model`] to the model the calls were made
+    /// for (the default is the empty id).
+    pub fn from_pairs(pairs: impl IntoIterator<Item = (ChatRequest, ChatResponse)>) -> Self {
+        let recorded = pairs
+            .into_iter()
+            .map(|(request, response)| Recorded {
+                model: None,
+                request,
+                answer: Ok(response),
+            })
+            .collect();
+        Self::build(String::new(), recorded)
     }
 
-    /// Hashes requests as made to `model`.
-    pub fn with_model(mut self, model: impl Into<String>) -> Self {
-        self.model = model.into();
-        self
+    /// Hashes incoming requests (and recorded pairs without a model of their own) as made to `model`.
+    pub fn with_model(self, model: impl Into<String>) -> Self {
+        Self::build(model.into(), self.recorded)
     }
 
     /// Number of distinct recorded requests.
@@ -372,7 +389,7 @@ impl ReplayModel {
 impl ChatModel for ReplayModel {
     async fn complete(&self, request: &ChatRequest) -> Result<ChatResponse, LlmError> {
         let hash = request_hash(&self.model, request);
-        let Some(answers) = self.by_hash.get(&hash) else {
+        let Some(indices) = self.by_hash.get(&hash) else {
             return Err(LlmError::ReplayMiss {
                 hash,
                 model: self.model.clone(),
@@ -381,11 +398,15 @@ impl ChatModel for ReplayModel {
         let index = {
             let mut cursors = self.cursors.lock().unwrap_or_else(PoisonError::into_inner);
             let cursor = cursors.entry(hash.clone()).or_insert(0);
-            let index = (*cursor).min(answers.len().saturating_sub(1));
+            let index = (*cursor).min(indices.len().saturating_sub(1));
             *cursor = cursor.saturating_add(1);
             index
         };
-        match answers.get(index) {
+        match indices
+            .get(index)
+            .and_then(|i| self.recorded.get(*i))
+            .map(|r| &r.answer)
+        {
             Some(Ok(response)) => Ok(response.clone()),
             Some(Err(recorded)) => Err(recorded.to_error()),
             None => Err(LlmError::ReplayMiss {
@@ -454,18 +475,27 @@ mod tests {
 
     #[tokio::test]
     async fn replay_in_order_then_repeat_last_and_miss_clearly() {
-        let r = ReplayModel::from_pairs(
-            "m",
-            vec![
-                (request("go"), response("{\"n\":1}")),
-                (request("go"), response("{\"n\":2}")),
-            ],
-        );
+        let r = ReplayModel::from_pairs(vec![
+            (request("go"), response("{\"n\":1}")),
+            (request("go"), response("{\"n\":2}")),
+        ])
+        .with_model("m");
+        assert_eq!(r.info().model, "m");
         assert_eq!(r.complete(&request("go")).await.unwrap().text, "{\"n\":1}");
         assert_eq!(r.complete(&request("go")).await.unwrap().text, "{\"n\":2}");
         assert_eq!(r.complete(&request("go")).await.unwrap().text, "{\"n\":2}");
         let miss = r.complete(&request("other")).await.unwrap_err();
         assert!(matches!(miss, LlmError::ReplayMiss { .. }), "{miss}");
+        // Pairs have no model of their own: they follow the replay model's id.
+        let other = ReplayModel::from_pairs(vec![(request("go"), response("{}"))]).with_model("m2");
+        assert!(other.complete(&request("go")).await.is_ok());
+        assert!(
+            other
+                .with_model("m3")
+                .complete(&request("go"))
+                .await
+                .is_ok()
+        );
     }
 
     struct Fixed;
@@ -507,6 +537,14 @@ mod tests {
         let replay = ReplayModel::from_file(&path).unwrap();
         assert_eq!(replay.info().model, "m");
         assert_eq!(replay.complete(&request("go")).await.unwrap(), ok);
+        // Cassette entries keep the model they were recorded for: asking as another model misses.
+        let as_other = ReplayModel::from_file(&path)
+            .unwrap()
+            .with_model("other-model");
+        assert!(matches!(
+            as_other.complete(&request("go")).await,
+            Err(LlmError::ReplayMiss { .. })
+        ));
         let e = replay.complete(&request("bad")).await.unwrap_err();
         assert!(
             matches!(e, LlmError::InvalidAnswer { attempts: 2, .. }),

@@ -30,7 +30,7 @@
 //!     latency: Duration::from_millis(800),
 //!     attempts: 1,
 //! };
-//! let model = ReplayModel::from_pairs("gpt-4o", [(request.clone(), recorded.clone())]);
+//! let model = ReplayModel::from_pairs([(request.clone(), recorded.clone())]).with_model("gpt-4o");
 //! let answer = futures_lite_block_on(model.complete(&request)).unwrap();
 //! assert_eq!(answer, recorded);
 //!
