@@ -52,16 +52,7 @@ impl AreaGrid {
         };
         let finite = area.len() >= 3 && area.iter().all(|p| p.is_finite());
         if !finite {
-            return Self {
-                origin: Vec2::default(),
-                cell_m,
-                nx: 0,
-                ny: 0,
-                stride: 2,
-                inside: Vec::new(),
-                area: Vec::new(),
-                radius_m,
-            };
+            return Self::empty(cell_m, radius_m);
         }
         let mut min = Vec2::new(f64::INFINITY, f64::INFINITY);
         let mut max = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
@@ -70,6 +61,9 @@ impl AreaGrid {
             max = Vec2::new(max.x.max(p.x), max.y.max(p.y));
         }
         let (w, h) = (max.x - min.x, max.y - min.y);
+        if !(w.is_finite() && h.is_finite()) {
+            return Self::empty(cell_m, radius_m);
+        }
         let mut cell = cell_m;
         let count = |c: f64| ((w / c).ceil().max(1.0), (h / c).ceil().max(1.0));
         let (mut fx, mut fy) = count(cell);
@@ -98,6 +92,20 @@ impl AreaGrid {
             }
         }
         grid
+    }
+
+    /// A grid without any free cell.
+    fn empty(cell_m: f64, radius_m: f64) -> Self {
+        Self {
+            origin: Vec2::default(),
+            cell_m,
+            nx: 0,
+            ny: 0,
+            stride: 2,
+            inside: Vec::new(),
+            area: Vec::new(),
+            radius_m,
+        }
     }
 
     /// [`AreaGrid::new`] through a per-thread cache of the last few grids, keyed by the exact bits of the

@@ -505,3 +505,105 @@ fn s1_like_belief_search_is_quick_and_considers_both_boxes() {
         .collect();
     assert!(pushed.contains("red_box"), "{pushed:?}");
 }
+
+#[test]
+fn an_l_shaped_area_is_respected_by_walks_and_pushes() {
+    // an L: the north-east quarter (x > 3, y > 2) is outside the area
+    let area = vec![
+        Vec2::new(0.0, 0.0),
+        Vec2::new(6.0, 0.0),
+        Vec2::new(6.0, 2.0),
+        Vec2::new(3.0, 2.0),
+        Vec2::new(3.0, 4.0),
+        Vec2::new(0.0, 4.0),
+    ];
+    let m = SceneModel::new(
+        area,
+        Rect {
+            min: Vec2::new(0.0, 0.0),
+            max: Vec2::new(6.0, 4.0),
+        },
+        RobotSpec::default(),
+        robot_at(1.0, 3.0),
+        vec![cube("red_box", 1.5, 1.0, 0.18, true)],
+    );
+    // round the corner: from the north-west arm to the east arm
+    let e = m
+        .check(&Primitive::walk_to(Target::point(5.0, 1.0)))
+        .unwrap();
+    let r = RobotSpec::default().clearance_radius_m();
+    for w in e.robot_path.windows(2) {
+        for k in 0..=10 {
+            let p = w[0] + (w[1] - w[0]) * (k as f64 / 10.0);
+            // grid steps between free cells may clip a reflex corner of the area by a hair, never more
+            let notch = Rect {
+                min: Vec2::new(3.0, 2.0),
+                max: Vec2::new(6.0, 4.0),
+            };
+            assert!(
+                notch.distance_to_point(p) > r - 0.02,
+                "the path cuts the corner at {p:?}"
+            );
+        }
+    }
+    assert_eq!(
+        reason(&m, &Primitive::walk_to(Target::point(5.0, 3.0))),
+        FailureReason::OutsideArea
+    );
+    // the box may go east along the south arm but not into the missing quarter
+    assert!(
+        m.check(&Primitive::push_to("red_box", Target::point(4.5, 1.0)))
+            .is_ok()
+    );
+    assert_eq!(
+        reason(&m, &Primitive::push_to("red_box", Target::point(4.5, 3.0))),
+        FailureReason::OutsideArea
+    );
+}
+
+#[test]
+fn beliefs_assume_untried_boxes_movable() {
+    use arbornav_core::{Movability, ObjectKind, Observation, PerceivedObject, TaskSpec};
+    let seen = |id: &str, movable: Movability| PerceivedObject {
+        id: ObjectId::new(id),
+        kind: ObjectKind::Box,
+        colour: "red".into(),
+        size_m: Vec3::new(0.6, 0.6, 0.18),
+        position_m: Vec3::new(3.0, 2.0, 0.0),
+        size_sigma_m: 0.01,
+        movable,
+        visible: true,
+        last_seen_step: 0,
+    };
+    let task = TaskSpec {
+        name: "t".into(),
+        instruction: "climb".into(),
+        goal_object: ObjectId::new("platform"),
+        bounds: Rect {
+            min: Vec2::new(0.0, 0.0),
+            max: Vec2::new(6.0, 4.0),
+        },
+        area: room(6.0, 4.0),
+        robot: RobotSpec::default(),
+        max_primitives: 10,
+    };
+    let obs = Observation {
+        step: 0,
+        time_s: 0.0,
+        robot: robot_at(1.0, 1.0),
+        objects: vec![
+            seen("z_box", Movability::Unknown),
+            seen("a_box", Movability::Immovable),
+        ],
+        new_objects: vec![],
+        revised_objects: vec![],
+    };
+    let m = SceneModel::from_observation(&task, &obs);
+    let ids: Vec<&str> = m.objects.iter().map(|o| o.id.as_str()).collect();
+    assert_eq!(ids, ["a_box", "z_box"], "sorted by id");
+    assert!(!m.objects[0].movable && m.objects[1].movable);
+    assert_eq!(
+        m.object(&ObjectId::new("z_box")).unwrap().footprint,
+        Rect::from_center(Vec2::new(3.0, 2.0), 0.6, 0.6)
+    );
+}

@@ -10,10 +10,20 @@ fn solve(m: &SceneModel) -> arbornav_core::SearchResult {
     assert!(r.complete, "expanded {}", r.expanded);
     for p in &r.plans {
         let mut w = m.clone();
+        let mut cost_s = 0.0;
         for step in &p.primitives {
-            w.apply(step)
+            let e = w
+                .apply(step)
                 .unwrap_or_else(|e| panic!("{} fails at {step}: {e}", p.key()));
+            cost_s += e.duration_s;
         }
+        // the search prices walks from distance fields, apply runs A*: the same grid costs
+        assert!(
+            (cost_s - p.cost_s).abs() < 1e-6,
+            "{}: {cost_s} vs {}",
+            p.key(),
+            p.cost_s
+        );
         assert!(w.goal_reached(&ObjectId::new("platform")), "{}", p.key());
     }
     r

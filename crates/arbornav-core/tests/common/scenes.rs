@@ -88,10 +88,10 @@ pub fn s3() -> SceneModel {
         vec![
             wall("passage_north", 2.0, 3.9, 4.0, 0.6, 1.0),
             wall("passage_south", 2.0, 2.1, 4.0, 0.6, 1.0),
-            cube("purple_box", 4.3, 2.7, 0.35, true),
-            cube("orange_box", 4.3, 3.3, 0.35, true),
-            cube("green_box", 8.0, 3.9, 0.20, true),
-            ModelObject::new_platform("platform", Vec2::new(8.0, 2.5), Vec3::new(2.0, 2.0, 0.40)),
+            cube("purple_box", 4.3, 2.7, 0.30, true),
+            cube("orange_box", 4.3, 3.3, 0.30, true),
+            cube("green_box", 7.5, 3.9, 0.20, true),
+            ModelObject::new_platform("platform", Vec2::new(7.5, 2.5), Vec3::new(2.0, 2.0, 0.40)),
         ],
     )
 }
