@@ -15,6 +15,15 @@ use arbornav_core::{
 
 /// The perfect-controller environment: ground truth in a Rapier [`World`], egocentric [`Perception`], and
 /// feasibility from [`SceneModel`] on ground truth.
+///
+/// * The robot can only act on objects it has seen (`UnknownObject` otherwise), and outcome details never
+///   name objects it has not seen.
+/// * A failed primitive changes nothing but the clock (a failed push on an immovable box teaches the robot
+///   that it is immovable); a successful one sets the robot and the moved box directly.
+/// * Every executed primitive counts as a step, failed or not. The environment does not stop at
+///   `TaskSpec::max_primitives`: the episode runner does.
+/// * It expects a validated scenario (every `Scenario` constructor validates; after editing the public
+///   fields of one, call [`Scenario::validate`]).
 pub struct PerfectEnv {
     task: TaskSpec,
     world: World,

@@ -7,19 +7,33 @@
 //!   of the paper are built in ([`Scenario::builtin`]).
 //! - [`World`]: the ground truth, mirrored in a Rapier world for ray casts.
 //! - [`Perception`]: egocentric sensing with range, field of view, occlusion and seeded size noise that
-//!   shrinks with distance, plus the robot's memory.
+//!   shrinks with distance, plus the robot's memory (see `docs/perception.md`).
+//! - [`PerfectEnv`]: the perfect-controller [`arbornav_core::Environment`]: primitives are checked on
+//!   ground truth by the one implementation of the skill rules ([`arbornav_core::SceneModel`]) and their
+//!   effect is set directly in the world; [`reference_plan`] is the full-information shortest plan.
+//!
+//! Depends on rapier3d; a planner that only needs the vocabulary depends on `arbornav-core` alone.
 //!
 //! ```
-//! use arbornav_sim::{Perception, Scenario, World};
+//! use arbornav_core::{Environment, FailureReason, Primitive, Side, Target};
+//! use arbornav_sim::{PerfectEnv, Scenario, reference_plan};
 //!
 //! let scenario = Scenario::builtin("s1").unwrap();
-//! assert_eq!(scenario.name, "S1");
-//! let world = World::new(&scenario);
-//! let mut perception = Perception::new(&scenario, 7);
-//! let first = perception.observe(&world, 0, 0.0);
-//! // The robot sees the platform (over the low wall) and the blue box in the nearer corridor.
+//! let mut env = PerfectEnv::new(&scenario, 7);
+//! let first = env.observe();
+//! // The robot sees the platform (over the low wall) and both corridor boxes; movability is unknown.
 //! assert!(first.object(&"platform".into()).is_some());
 //! assert!(first.object(&"blue_box".into()).is_some());
+//! // The nearer blue box does not move: the world is unchanged and the robot now knows it.
+//! let out = env.execute(&Primitive::push_to("blue_box", Target::point(5.5, 5.0)));
+//! assert_eq!(out.failure, Some(FailureReason::Immovable));
+//! assert!(env.observe().revised_objects.contains(&"blue_box".into()));
+//! // The reference planner knows the truth: three primitives, with the red box as the stair.
+//! let best = &reference_plan(&scenario).plans[0];
+//! for p in &best.primitives {
+//!     assert!(env.execute(p).is_success());
+//! }
+//! assert!(env.goal_reached());
 //! ```
 
 mod env;
@@ -33,6 +47,7 @@ pub use error::{Problem, ScenarioError};
 pub use perception::{Perception, Sighting};
 pub use scenario::{
     DEFAULT_BOX_MASS_KG, DEFAULT_FRICTION, DEFAULT_MAX_PRIMITIVES, DEFAULT_SENSOR_HEIGHT_M,
-    ObjectSpec, PerceptionConfig, Scenario, StartPose, builtin_names,
+    MAX_WORLD_EXTENT_M, MIN_EXTENT_M, ObjectSpec, PerceptionConfig, Scenario, StartPose,
+    builtin_names,
 };
 pub use world::{TruthObject, World};

@@ -24,6 +24,10 @@ pub const DEFAULT_SENSOR_HEIGHT_M: f64 = 0.38;
 pub const DEFAULT_BOX_MASS_KG: f64 = 10.0;
 /// Default friction coefficient of every body.
 pub const DEFAULT_FRICTION: f64 = 0.6;
+/// Largest world extent accepted, metres: planning walks a 0.1 m grid over the area.
+pub const MAX_WORLD_EXTENT_M: f64 = 100.0;
+/// Smallest object extent accepted, metres.
+pub const MIN_EXTENT_M: f64 = 0.01;
 /// Two footprints may share an edge, but may not overlap by more than this, metres.
 const OVERLAP_TOLERANCE_M: f64 = 1e-6;
 
@@ -695,6 +699,17 @@ impl Validator<'_> {
             );
             return false;
         }
+        let size = b.size();
+        if size.x > MAX_WORLD_EXTENT_M || size.y > MAX_WORLD_EXTENT_M {
+            self.problem(
+                "bounds",
+                format!(
+                    "the world may be at most {MAX_WORLD_EXTENT_M} m across (planning walks a 0.1 m grid), got {} x {} m",
+                    size.x, size.y
+                ),
+            );
+            return false;
+        }
         true
     }
 
@@ -867,6 +882,14 @@ impl Validator<'_> {
                     self.problem(
                         f("size_m"),
                         format!("{axis} extent of `{id}` must be greater than 0, got {v}"),
+                    );
+                    geometry_ok = false;
+                } else if v < MIN_EXTENT_M {
+                    self.problem(
+                        f("size_m"),
+                        format!(
+                            "{axis} extent of `{id}` must be at least {MIN_EXTENT_M} m, got {v}"
+                        ),
                     );
                     geometry_ok = false;
                 }

@@ -84,6 +84,7 @@ corpus! {
     fov_zero: "26-fov-zero.toml" => "robot.fov_deg", "(0, 360]", Some(14);
     several_problems: "27-several-problems.toml" => "robot.fov_deg", "got 361", Some(14);
     bounds_inverted: "28-bounds-inverted.toml" => "bounds", "`min` must be smaller than `max`", Some(5);
+    world_too_large: "29-world-too-large.toml" => "bounds", "at most 100 m across", Some(5);
 }
 
 #[test]

@@ -199,3 +199,43 @@ position_m = [8.0, 1.2]
     assert!(!out.detail.contains("ghost_box"), "{}", out.detail);
     assert!(out.detail.contains("an unseen obstacle"), "{}", out.detail);
 }
+
+#[test]
+fn extreme_but_valid_scenarios_load_and_run() {
+    let s = Scenario::from_toml_str(
+        r#"
+name = "extreme"
+instruction = "Climb onto the platform."
+[bounds]
+min = [-50.0, -50.0]
+max = [50.0, 50.0]
+[goal]
+object = "platform"
+[robot]
+start = { x = 0.0, y = 0.0, yaw_deg = 720.0 }
+fov_deg = 360.0
+sensing_range_m = 1000.0
+[[objects]]
+id = "speck"
+kind = "box"
+colour = "mauve"
+size_m = [0.01, 0.01, 0.01]
+position_m = [1.0, 0.0]
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [100.0, 0.5, 0.40]
+position_m = [0.0, 49.75]
+"#,
+        "extreme.toml",
+    )
+    .unwrap();
+    let mut env = PerfectEnv::new(&s, u64::MAX);
+    let o = env.observe();
+    assert!(o.object(&id("speck")).is_some());
+    assert!(o.object(&id("speck")).unwrap().size_m.z >= 0.01);
+    let out = env.execute(&Primitive::climb_onto("platform"));
+    assert!(!out.is_success());
+    assert!(!s.describe().is_empty());
+}
