@@ -23,7 +23,7 @@
 //! The search deepens a bound on the plan length (iterative deepening from ⌈goal height / max climb⌉, the
 //! fewest climbs any plan needs, up to [`SearchLimits::max_len`]). Within one bound it runs a breadth-first
 //! search over push sequences with state deduplication (robot position and level, box positions, rounded to
-//! 1 mm), and closes every state analytically: every climb chain (a DAG, since every climb goes up) from
+//! 1 mm; of two ways into a state within one layer the cheaper is kept), and closes every state analytically: every climb chain (a DAG, since every climb goes up) from
 //! where the robot stands, or after one walk beside the first object of the chain. Pruning that keeps the
 //! result exact: a walk is tried only towards an object from whose top a climb chain reaches the goal; the
 //! pushes of the last layer of a bound (after which only climbs fit) are tried only when the robot's
@@ -44,7 +44,7 @@ use crate::{
     Target, Vec2,
 };
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 
 /// How far and how long [`shortest_plans`] may search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -466,8 +466,9 @@ impl Search<'_> {
             cost_s: 0.0,
             depth: 0,
         }];
-        let mut seen: HashSet<Vec<i64>> = HashSet::new();
-        seen.insert(state_key(root));
+        // state key -> node index
+        let mut seen: HashMap<Vec<i64>, usize> = HashMap::new();
+        seen.insert(state_key(root), 0);
         let mut layer = vec![0usize];
         let mut found: Vec<(usize, Vec<Primitive>, f64)> = Vec::new();
         let mut within_budget = true;
@@ -502,15 +503,31 @@ impl Search<'_> {
                 };
                 let (cost_s, parent_depth) = (node.cost_s, node.depth);
                 for c in children {
-                    if seen.insert(c.key) {
-                        nodes.push(Node {
-                            model: c.model,
-                            parent: Some(idx),
-                            step: Some(c.step),
-                            cost_s: cost_s + c.duration_s,
-                            depth: parent_depth + 1,
-                        });
-                        next.push(nodes.len() - 1);
+                    let child_cost = cost_s + c.duration_s;
+                    match seen.get(&c.key).copied() {
+                        None => {
+                            seen.insert(c.key, nodes.len());
+                            nodes.push(Node {
+                                model: c.model,
+                                parent: Some(idx),
+                                step: Some(c.step),
+                                cost_s: child_cost,
+                                depth: parent_depth + 1,
+                            });
+                            next.push(nodes.len() - 1);
+                        }
+                        // the same state again in the next layer (not expanded yet): keep the cheaper way
+                        Some(k) => {
+                            if let Some(n) = nodes.get_mut(k)
+                                && n.depth == parent_depth + 1
+                                && child_cost < n.cost_s - 1e-9
+                            {
+                                n.model = c.model;
+                                n.parent = Some(idx);
+                                n.step = Some(c.step);
+                                n.cost_s = child_cost;
+                            }
+                        }
                     }
                 }
             }
