@@ -709,12 +709,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                     ),
                 );
             }
-            let steps = (approach.distance(robot_end) / grid.cell_m())
-                .ceil()
-                .max(1.0) as usize;
-            if (0..=steps).any(|k| {
-                !grid.disc_in_area(approach + (robot_end - approach) * (k as f64 / steps as f64))
-            }) {
+            if !grid.disc_sweep_in_area(approach, robot_end) {
                 return fail(
                     FailureReason::OutsideArea,
                     format!(

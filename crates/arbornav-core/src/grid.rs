@@ -35,6 +35,8 @@ pub(crate) struct AreaGrid {
     stride: usize,
     inside: Vec<bool>,
     area: Vec<Vec2>,
+    /// A convex area holds a disc moving along a segment iff it holds the disc at both ends.
+    convex: bool,
     radius_m: f64,
 }
 
@@ -80,6 +82,7 @@ impl AreaGrid {
             stride: nx + 2,
             inside: vec![false; (nx + 2) * (ny + 2)],
             area: area.to_vec(),
+            convex: is_convex(area),
             radius_m,
         };
         for j in 0..ny {
@@ -104,6 +107,7 @@ impl AreaGrid {
             stride: 2,
             inside: Vec::new(),
             area: Vec::new(),
+            convex: false,
             radius_m,
         }
     }
@@ -137,10 +141,6 @@ impl AreaGrid {
         })
     }
 
-    pub(crate) fn cell_m(&self) -> f64 {
-        self.cell_m
-    }
-
     fn centre(&self, i: usize, j: usize) -> Vec2 {
         Vec2::new(
             self.origin.x + (i as f64 + 0.5) * self.cell_m,
@@ -159,6 +159,19 @@ impl AreaGrid {
             Some((true, d2)) => d2.sqrt() + TOUCH_EPS_M >= self.radius_m,
             _ => false,
         }
+    }
+
+    /// Whether the clearance disc stays inside the area all along the segment `a`–`b` (exact for a convex
+    /// area; sampled every cell otherwise).
+    pub(crate) fn disc_sweep_in_area(&self, a: Vec2, b: Vec2) -> bool {
+        if !(self.disc_in_area(a) && self.disc_in_area(b)) {
+            return false;
+        }
+        if self.convex {
+            return true;
+        }
+        let steps = (dist(a, b) / self.cell_m).ceil().clamp(1.0, 1e6) as usize;
+        (1..steps).all(|k| self.disc_in_area(a + (b - a) * (k as f64 / steps as f64)))
     }
 
     /// The cell containing `p` (clamped to the grid), as signed indices.
@@ -232,6 +245,25 @@ pub(crate) fn polygon_probe(p: Vec2, poly: &[Vec2]) -> Option<(bool, f64)> {
 /// Whether `p` lies inside `poly` or on its boundary.
 pub(crate) fn point_in_area(p: Vec2, poly: &[Vec2]) -> bool {
     matches!(polygon_probe(p, poly), Some((true, _)))
+}
+
+/// Euclidean distance without `hypot` (which is slow and was prominent in the search's profile).
+fn dist(a: Vec2, b: Vec2) -> f64 {
+    let d = a - b;
+    d.dot(d).sqrt()
+}
+
+/// Whether a simple polygon is convex (all turns the same way).
+fn is_convex(poly: &[Vec2]) -> bool {
+    let n = poly.len();
+    let (mut pos, mut neg) = (false, false);
+    for k in 0..n {
+        let (a, b, c) = (poly[k], poly[(k + 1) % n], poly[(k + 2) % n]);
+        let t = (b - a).cross(c - b);
+        pos |= t > 1e-12;
+        neg |= t < -1e-12;
+    }
+    !(pos && neg)
 }
 
 /// Calls `f` with every cell whose centre lies strictly inside `r`.
@@ -430,7 +462,7 @@ impl<'g> Occupancy<'g> {
                 }
                 let c = self.grid.centre_of(idx);
                 if self.segment_clear(p, c, ignore) {
-                    out.push((idx, p.distance(c)));
+                    out.push((idx, dist(p, c)));
                 }
             }
         }
@@ -523,7 +555,7 @@ impl<'g> Occupancy<'g> {
     /// Length of the shortest path from the field's start to `target`, which the caller has checked free.
     pub(crate) fn field_distance(&self, f: &mut Field, target: Vec2) -> Option<f64> {
         let mut best = u64::MAX;
-        let direct = f.start.distance(target);
+        let direct = dist(f.start, target);
         if direct <= 1.5 * self.grid.cell_m && self.segment_clear(f.start, target, &f.ignore) {
             best = u64::from(units(direct));
         }
@@ -543,7 +575,7 @@ impl<'g> Occupancy<'g> {
         let ignore = self.start_ignore(start);
         let mut best = u64::MAX;
         let mut best_cell: Option<usize> = None;
-        let direct = start.distance(goal);
+        let direct = dist(start, goal);
         if direct <= 1.5 * self.grid.cell_m && self.segment_clear(start, goal, &ignore) {
             best = u64::from(units(direct));
         }
