@@ -1,38 +1,5 @@
-//! The skill-feasibility rules of the perfect-controller world (the paper's §4.1), implemented once.
-//!
-//! A [`SceneModel`] is a world of axis-aligned boxes, a platform and walls, a feasible area and a robot. It is
-//! used three ways: the simulator's perfect controller applies primitives to ground truth, the reference
-//! planner searches over it with full information ([`crate::shortest_plans`]), and the planner's offline
-//! backend searches over the robot's *beliefs* ([`SceneModel::from_observation`]). All three therefore agree
-//! on what a primitive does.
-//!
-//! # Rules
-//!
-//! * **walk_to**: on the ground, the robot (a disc of [`RobotSpec::clearance_radius_m`]) walks a shortest
-//!   8-connected path on an occupancy grid of [`SceneModel::walk_cell_m`] cells; every object footprint
-//!   inflated by the clearance radius is an obstacle and the disc must stay inside the feasible area. The
-//!   target must be free ([`FailureReason::Blocked`] if an object is too close, `OutsideArea` if the disc
-//!   leaves the area) and connected ([`FailureReason::Unreachable`]). Standing on an object, the robot may
-//!   only walk within that object's top (climbing down is not a skill). Duration: path length / walk speed.
-//! * **push_to**: only boxes (walls and the platform give `InvalidTarget`), from the ground, on the robot's
-//!   level (`WrongLevel`). The box's final footprint must lie inside the area (`OutsideArea`) and overlap
-//!   nothing (`Blocked`). The box moves along a straight line (any direction) if it can, else along an L of
-//!   two axis-aligned segments (x first or y first, the faster one), the robot re-approaching between them.
-//!   For every segment the box's swept hull must stay inside the area and hit no other object, the robot's
-//!   clearance disc following behind it must hit no other object, and the robot must reach the approach
-//!   point behind the box (for an axis-aligned push: half extent along the push + clearance + 0.05 m from
-//!   the centre; diagonally, where the ray leaves the inflated footprint, + 0.05 m). After a success the
-//!   robot stands behind the box at that distance. The robot's approach point must be free
-//!   (`Unreachable`), and sweep failures (`Blocked`, `OutsideArea`) are reported before walking ones. A box with `movable == false` fails with `Immovable`
-//!   only when the push would otherwise succeed: the robot has to get there and try to find out, so the
-//!   failure's duration counts the approach walk.
-//! * **climb_onto**: not walls (`InvalidTarget`); the object's top must be above the robot's level
-//!   (`WrongLevel`), the robot's centre within [`RobotSpec::reach_m`] of the footprint (`NotBeside`), the
-//!   rise at most [`RobotSpec::max_climb_m`] (`TooHigh`) and the top at least as wide as the robot in both
-//!   directions (`NoRoom`). The robot ends at the top's centre.
-//!
-//! A failed primitive never changes the model. Everything is deterministic: objects are kept sorted by id
-//! and no hash-map order reaches a result.
+//! The skill-feasibility rules of the perfect-controller world: [`SceneModel`] (the rules are documented
+//! there, where rustdoc shows them).
 
 use crate::grid::{AreaGrid, Field, Occupancy, TOUCH_EPS_M, point_in_area, segment_hits_rect};
 use crate::{
@@ -178,7 +145,41 @@ fn fail<T>(reason: FailureReason, detail: impl Into<String>) -> Result<T, Infeas
 }
 
 /// A world of axis-aligned objects, a feasible area and a robot, on which primitives can be checked and
-/// applied. See the [module docs](self) for the rules.
+/// applied: the skill-feasibility rules of the perfect-controller world (the paper's §4.1), implemented once.
+///
+///  A [`SceneModel`] is a world of axis-aligned boxes, a platform and walls, a feasible area and a robot. It is
+///  used three ways: the simulator's perfect controller applies primitives to ground truth, the reference
+///  planner searches over it with full information ([`crate::shortest_plans`]), and the planner's offline
+///  backend searches over the robot's *beliefs* ([`SceneModel::from_observation`]). All three therefore agree
+///  on what a primitive does.
+///
+///  # Rules
+///
+///  * **walk_to**: on the ground, the robot (a disc of [`RobotSpec::clearance_radius_m`]) walks a shortest
+///    8-connected path on an occupancy grid of [`SceneModel::walk_cell_m`] cells; every object footprint
+///    inflated by the clearance radius is an obstacle and the disc must stay inside the feasible area. The
+///    target must be free ([`FailureReason::Blocked`] if an object is too close, `OutsideArea` if the disc
+///    leaves the area) and connected ([`FailureReason::Unreachable`]). Standing on an object, the robot may
+///    only walk within that object's top (climbing down is not a skill). Duration: path length / walk speed.
+///  * **push_to**: only boxes (walls and the platform give `InvalidTarget`), from the ground, on the robot's
+///    level (`WrongLevel`). The box's final footprint must lie inside the area (`OutsideArea`) and overlap
+///    nothing (`Blocked`). The box moves along a straight line (any direction) if it can, else along an L of
+///    two axis-aligned segments (x first or y first, the faster one), the robot re-approaching between them.
+///    For every segment the box's swept hull must stay inside the area and hit no other object, the robot's
+///    clearance disc following behind it must hit no other object, and the robot must reach the approach
+///    point behind the box (for an axis-aligned push: half extent along the push + clearance + 0.05 m from
+///    the centre; diagonally, where the ray leaves the inflated footprint, + 0.05 m). After a success the
+///    robot stands behind the box at that distance. The robot's approach point must be free
+///    (`Unreachable`), and sweep failures (`Blocked`, `OutsideArea`) are reported before walking ones. A box with `movable == false` fails with `Immovable`
+///    only when the push would otherwise succeed: the robot has to get there and try to find out, so the
+///    failure's duration counts the approach walk.
+///  * **climb_onto**: not walls (`InvalidTarget`); the object's top must be above the robot's level
+///    (`WrongLevel`), the robot's centre within [`RobotSpec::reach_m`] of the footprint (`NotBeside`), the
+///    rise at most [`RobotSpec::max_climb_m`] (`TooHigh`) and the top at least as wide as the robot in both
+///    directions (`NoRoom`). The robot ends at the top's centre.
+///
+///  A failed primitive never changes the model. Everything is deterministic: objects are kept sorted by id
+///  and no hash-map order reaches a result.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SceneModel {
     /// The feasible area (simple polygon) the robot's clearance disc and every box must stay inside.
@@ -1033,7 +1034,7 @@ impl SceneModel {
     }
 
     /// A collision-free walking path on the robot's current level, start first; `None` if there is none.
-    /// On the ground it is a grid path (see the module docs); on top of an object, a straight line within
+    /// On the ground it is a grid path (see [`SceneModel`]); on top of an object, a straight line within
     /// that object's top.
     pub fn walk_path(&self, from: Vec2, to: Vec2) -> Option<Vec<Vec2>> {
         if !(from.is_finite() && to.is_finite()) {
@@ -1052,7 +1053,7 @@ impl SceneModel {
         occ.path(from, to).map(|(_, p)| p)
     }
 
-    /// Climbing needs no grid: the rules of the module docs.
+    /// Climbing needs no grid: the rules of [`SceneModel`].
     pub(crate) fn climb(&self, object: &ObjectId) -> Result<Effect, Infeasible> {
         let Some(o) = self.object(object) else {
             return fail(
@@ -1121,7 +1122,7 @@ impl SceneModel {
 
 /// The climbing rule without messages: `None` when a robot at `here` on `level` (standing on that very
 /// object if `already_on`) may climb onto an object of this kind, footprint and top height; else the
-/// first rule it breaks, in the order of the module docs.
+/// first rule it breaks, in the order of the rules on [`SceneModel`].
 pub(crate) fn climb_rule(
     spec: &RobotSpec,
     kind: ObjectKind,

@@ -1,42 +1,5 @@
-//! Shortest plans over primitive sequences on a [`SceneModel`].
-//!
-//! # Candidate set
-//!
-//! The search composes primitives from a finite set built for each state ([`candidate_primitives`]):
-//!
-//! * `walk_to beside(X, S)` for every climbable object X (box or platform) and side S;
-//! * `push_to B -> beside(O, S)` for every movable box B on the robot's level, every other box or platform O
-//!   and side S; and `push_to B -> point` for eight "clear the way" points: B's centre shifted along ±x by one
-//!   and two footprint widths and along ±y by one and two footprint depths, snapped to the 0.05 m grid;
-//! * `climb_onto X` for every box and platform.
-//!
-//! Walls are never targets: nothing is pushed beside a wall and the robot never walks beside one.
-//!
-//! # Shape of the plans
-//!
-//! Every returned plan has the form `push_to* walk_to? climb_onto+`. No shorter plan exists outside that form:
-//! a push walks to its own approach point (so a walk before a push is never needed), a walk is only useful
-//! right before the first climb, climbing down is not a skill (so nothing but climbs follows a climb), and
-//! walking on top of an object is not needed by the candidate set. A walk is used only when the robot is not
-//! already beside the object it climbs first.
-//!
-//! The search deepens a bound on the plan length (iterative deepening from ⌈goal height / max climb⌉, the
-//! fewest climbs any plan needs, up to [`SearchLimits::max_len`]). Within one bound it runs a breadth-first
-//! search over push sequences with state deduplication (robot position and level, box positions, rounded to
-//! 1 mm; of two ways into a state within one layer the cheaper is kept), and closes every state analytically: every climb chain (a DAG, since every climb goes up) from
-//! where the robot stands, or after one walk beside the first object of the chain. Pruning that keeps the
-//! result exact: a walk is tried only towards an object from whose top a climb chain reaches the goal; the
-//! pushes of the last layer of a bound (after which only climbs fit) are tried only when the robot's
-//! predicted end behind the box starts a climb chain to the goal; a state's pushes are computed once and
-//! reused by deeper bounds; the walks re-approaching a box in an L-shaped push are memoised by
-//! configuration. The first bound with a plan gives the shortest length; with a positive
-//! [`SearchLimits::slack_len`] one more run collects plans up to that many primitives longer. Before searching, a height check
-//! proves infeasibility at once when no chain of object heights leads from the robot's level to the goal's
-//! top.
-//!
-//! Plans are sorted by (length, cost in seconds, primitive keys); `complete` says the search was not cut by
-//! [`SearchLimits::max_expansions`], which makes the first plan a proven shortest one within the candidate
-//! set and an empty list a proof that no plan of at most `max_len` primitives exists in it.
+//! Shortest plans over primitive sequences on a [`SceneModel`]: [`shortest_plans`] (the candidate set and the
+//! algorithm are documented there, where rustdoc shows them).
 
 use crate::feasibility::{Evaluator, WalkMemo, climb_rule};
 use crate::{
@@ -116,7 +79,7 @@ impl Plan {
 pub struct SearchResult {
     /// Sorted by (length, cost, key), at most [`SearchLimits::max_plans`].
     pub plans: Vec<Plan>,
-    /// Whether the search covered everything it had to (see the module docs): then `plans[0]` is a
+    /// Whether the search covered everything it had to (see [`shortest_plans`]): then `plans[0]` is a
     /// shortest plan, and an empty `plans` proves there is none within `max_len`.
     pub complete: bool,
     /// States expanded.
@@ -165,7 +128,7 @@ fn push_candidates(model: &SceneModel, out: &mut Vec<Primitive>) {
 }
 
 /// The finite action set of the search in the model's current state, in a fixed order: walks beside every
-/// side of every climbable object, pushes (see the module docs), climbs onto every box and platform.
+/// side of every climbable object, pushes (see [`shortest_plans`]), climbs onto every box and platform.
 pub fn candidate_primitives(model: &SceneModel) -> Vec<Primitive> {
     let mut out = Vec::new();
     for o in model.objects.iter().filter(|o| o.is_climbable()) {
@@ -595,7 +558,47 @@ fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
 }
 
 /// The shortest plans (fewest primitives, then least time) that bring the robot onto `goal` in the model,
-/// within `limits`. See the module docs for the candidate set, the plan shape and what `complete` proves.
+/// within `limits`.
+///
+/// # Candidate set
+///
+/// The search composes primitives from a finite set built for each state ([`candidate_primitives`]):
+///
+/// * `walk_to beside(X, S)` for every climbable object X (box or platform) and side S;
+/// * `push_to B -> beside(O, S)` for every movable box B on the robot's level, every other box or platform O
+///   and side S; and `push_to B -> point` for eight "clear the way" points: B's centre shifted along ±x by one
+///   and two footprint widths and along ±y by one and two footprint depths, snapped to the 0.05 m grid;
+/// * `climb_onto X` for every box and platform.
+///
+/// Walls are never targets: nothing is pushed beside a wall and the robot never walks beside one.
+///
+/// # Shape of the plans
+///
+/// Every returned plan has the form `push_to* walk_to? climb_onto+`. No shorter plan exists outside that form:
+/// a push walks to its own approach point (so a walk before a push is never needed), a walk is only useful
+/// right before the first climb, climbing down is not a skill (so nothing but climbs follows a climb), and
+/// walking on top of an object is not needed by the candidate set. A walk is used only when the robot is not
+/// already beside the object it climbs first.
+///
+/// The search deepens a bound on the plan length (iterative deepening from ⌈goal height / max climb⌉, the
+/// fewest climbs any plan needs, up to [`SearchLimits::max_len`]). Within one bound it runs a breadth-first
+/// search over push sequences with state deduplication (robot position and level, box positions, rounded to
+/// 1 mm; of two ways into a state within one layer the cheaper is kept), and closes every state
+/// analytically: every climb chain (a DAG, since every climb goes up) from where the robot stands, or after
+/// one walk beside the first object of the chain. Pruning that keeps the
+/// result exact: a walk is tried only towards an object from whose top a climb chain reaches the goal; the
+/// pushes of the last layer of a bound (after which only climbs fit) are tried only when the robot's
+/// predicted end behind the box starts a climb chain to the goal; a state's pushes are computed once and
+/// reused by deeper bounds; the walks re-approaching a box in an L-shaped push are memoised by
+/// configuration. The first bound with a plan gives the shortest length; with a positive
+/// [`SearchLimits::slack_len`] one more run collects plans up to that many primitives longer. Before
+/// searching, a height check proves infeasibility at once when no chain of object heights leads from the
+/// robot's level to the goal's top.
+///
+/// Plans are sorted by (length, cost in seconds, primitive keys); `complete` says the search was not cut by
+/// [`SearchLimits::max_expansions`], which makes the first plan a proven shortest one within the candidate
+/// set and an empty list a proof that no plan of at most `max_len` primitives exists in it.
+///
 /// An unknown goal gives no plan (complete: the model holds none); a goal already reached, one empty plan.
 pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits) -> SearchResult {
     let mut result = SearchResult {
