@@ -147,39 +147,42 @@ fn fail<T>(reason: FailureReason, detail: impl Into<String>) -> Result<T, Infeas
 /// A world of axis-aligned objects, a feasible area and a robot, on which primitives can be checked and
 /// applied: the skill-feasibility rules of the perfect-controller world (the paper's §4.1), implemented once.
 ///
-///  A [`SceneModel`] is a world of axis-aligned boxes, a platform and walls, a feasible area and a robot. It is
-///  used three ways: the simulator's perfect controller applies primitives to ground truth, the reference
-///  planner searches over it with full information ([`crate::shortest_plans`]), and the planner's offline
-///  backend searches over the robot's *beliefs* ([`SceneModel::from_observation`]). All three therefore agree
-///  on what a primitive does.
+/// A [`SceneModel`] is a world of axis-aligned boxes, a platform and walls, a feasible area and a robot. It is
+/// used three ways: the simulator's perfect controller applies primitives to ground truth, the reference
+/// planner searches over it with full information ([`crate::shortest_plans`]), and the planner's offline
+/// backend searches over the robot's *beliefs* ([`SceneModel::from_observation`]). All three therefore agree
+/// on what a primitive does.
 ///
-///  # Rules
+/// # Rules
 ///
-///  * **walk_to**: on the ground, the robot (a disc of [`RobotSpec::clearance_radius_m`]) walks a shortest
-///    8-connected path on an occupancy grid of [`SceneModel::walk_cell_m`] cells; every object footprint
-///    inflated by the clearance radius is an obstacle and the disc must stay inside the feasible area. The
-///    target must be free ([`FailureReason::Blocked`] if an object is too close, `OutsideArea` if the disc
-///    leaves the area) and connected ([`FailureReason::Unreachable`]). Standing on an object, the robot may
-///    only walk within that object's top (climbing down is not a skill). Duration: path length / walk speed.
-///  * **push_to**: only boxes (walls and the platform give `InvalidTarget`), from the ground, on the robot's
-///    level (`WrongLevel`). The box's final footprint must lie inside the area (`OutsideArea`) and overlap
-///    nothing (`Blocked`). The box moves along a straight line (any direction) if it can, else along an L of
-///    two axis-aligned segments (x first or y first, the faster one), the robot re-approaching between them.
-///    For every segment the box's swept hull must stay inside the area and hit no other object, the robot's
-///    clearance disc following behind it must hit no other object, and the robot must reach the approach
-///    point behind the box (for an axis-aligned push: half extent along the push + clearance + 0.05 m from
-///    the centre; diagonally, where the ray leaves the inflated footprint, + 0.05 m). After a success the
-///    robot stands behind the box at that distance. The robot's approach point must be free
-///    (`Unreachable`), and sweep failures (`Blocked`, `OutsideArea`) are reported before walking ones. A box with `movable == false` fails with `Immovable`
-///    only when the push would otherwise succeed: the robot has to get there and try to find out, so the
-///    failure's duration counts the approach walk.
-///  * **climb_onto**: not walls (`InvalidTarget`); the object's top must be above the robot's level
-///    (`WrongLevel`), the robot's centre within [`RobotSpec::reach_m`] of the footprint (`NotBeside`), the
-///    rise at most [`RobotSpec::max_climb_m`] (`TooHigh`) and the top at least as wide as the robot in both
-///    directions (`NoRoom`). The robot ends at the top's centre.
+/// * **walk_to**: on the ground, the robot (a disc of [`RobotSpec::clearance_radius_m`]) walks a shortest
+///   8-connected path on an occupancy grid of [`SceneModel::walk_cell_m`] cells; every object footprint
+///   inflated by the clearance radius is an obstacle and the disc must stay inside the feasible area. The
+///   target must be free ([`FailureReason::Blocked`] if an object is too close, `OutsideArea` if the disc
+///   leaves the area) and connected ([`FailureReason::Unreachable`]). Standing on an object, the robot may
+///   only walk within that object's top (climbing down is not a skill). Duration: path length / walk speed
+///   (grid steps of one cell or √2 cells; exact start and goal points join the nearest free cell centres by
+///   straight segments). A start that the model believes too close to an object (perception noise in a
+///   belief model) may step out of that object's clearance zone.
+/// * **push_to**: only boxes (walls and the platform give `InvalidTarget`), from the ground, on the robot's
+///   level (`WrongLevel`). The box's final footprint must lie inside the area (`OutsideArea`) and overlap
+///   nothing (`Blocked`). The box moves along a straight line (any direction) if it can, else along an L of
+///   two axis-aligned segments (x first or y first, the faster one), the robot re-approaching between them.
+///   For every segment the box's swept hull must stay inside the area and hit no other object, the robot's
+///   clearance disc following behind it must hit no other object, and the robot must reach the approach
+///   point behind the box (for an axis-aligned push: half extent along the push + clearance + 0.05 m from
+///   the centre; diagonally, where the ray leaves the inflated footprint, + 0.05 m). After a success the
+///   robot stands behind the box at that distance. The robot's approach point must be free
+///   (`Unreachable`), and sweep failures (`Blocked`, `OutsideArea`) are reported before walking ones.
+///   A box with `movable == false` fails with `Immovable` only when the push would otherwise succeed: the
+///   robot has to get there and try to find out, so the failure's duration counts the approach walk.
+/// * **climb_onto**: not walls (`InvalidTarget`); the object's top must be above the robot's level
+///   (`WrongLevel`), the robot's centre within [`RobotSpec::reach_m`] of the footprint (`NotBeside`), the
+///   rise at most [`RobotSpec::max_climb_m`] (`TooHigh`) and the top at least as wide as the robot in both
+///   directions (`NoRoom`). The robot ends at the top's centre.
 ///
-///  A failed primitive never changes the model. Everything is deterministic: objects are kept sorted by id
-///  and no hash-map order reaches a result.
+/// A failed primitive never changes the model. Everything is deterministic: objects are kept sorted by id
+/// and no hash-map order reaches a result.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SceneModel {
     /// The feasible area (simple polygon) the robot's clearance disc and every box must stay inside.
