@@ -498,6 +498,38 @@ impl<'g> Occupancy<'g> {
         (units(cell), units(cell * std::f64::consts::SQRT_2))
     }
 
+    /// Centres of every free cell connected to `start` (flood fill).
+    pub(crate) fn reachable_centres(&self, start: Vec2) -> Vec<Vec2> {
+        let ignore = self.start_ignore(start);
+        let mut seen = vec![false; self.free.len()];
+        let mut stack: Vec<usize> = Vec::new();
+        for (idx, _) in self.connections(start, &ignore) {
+            if let Some(s) = seen.get_mut(idx)
+                && !*s
+            {
+                *s = true;
+                stack.push(idx);
+            }
+        }
+        let offs = self.grid.offsets();
+        let mut out = Vec::new();
+        while let Some(c) = stack.pop() {
+            out.push(self.grid.centre_of(c));
+            for (off, a, b) in offs {
+                let Some(m) = self.step(c, off, a, b) else {
+                    continue;
+                };
+                if let Some(s) = seen.get_mut(m)
+                    && !*s
+                {
+                    *s = true;
+                    stack.push(m);
+                }
+            }
+        }
+        out
+    }
+
     /// A lazily grown Dijkstra field from `start`.
     pub(crate) fn field(&self, start: Vec2) -> Field {
         let n = self.free.len();

@@ -520,6 +520,102 @@ impl Search<'_> {
     }
 }
 
+/// A relaxation that proves infeasibility when the robot can never get near enough to the goal, whatever it
+/// pushes: the robot's ground positions all lie in `R`, the free space of the start with every pushable box
+/// removed (removing obstacles only adds room); a box can be pushed only if `R` comes within an approach
+/// distance of it, and a pushed box's centre then stays within an approach distance of `R`. On that
+/// over-approximation of where every object can be, it looks for a climb chain (tops within one climb of
+/// each other, footprints within reach) from `R` to the goal; none means no plan at all. Distances to `R`
+/// get a slack of 0.3 m for the grid's discretisation.
+fn relaxed_unreachable(model: &SceneModel, grid: &crate::grid::AreaGrid, goal: usize) -> bool {
+    const SLACK_M: f64 = 0.3;
+    if model.robot.standing_on.is_some() {
+        return false;
+    }
+    let spec = &model.robot_spec;
+    let r = spec.clearance_radius_m();
+    let fixed_obstacles: Vec<Rect> = model
+        .objects
+        .iter()
+        .filter(|o| !o.is_pushable())
+        .map(|o| o.footprint.inflate(r))
+        .collect();
+    let occ = crate::grid::Occupancy::new(grid, fixed_obstacles);
+    let region = occ.reachable_centres(model.robot.position_m.xy());
+    if region.is_empty() {
+        return false; // let the search say what it finds
+    }
+    let to_region = |rect: &Rect| {
+        region
+            .iter()
+            .map(|q| rect.distance_to_point(*q))
+            .fold(f64::INFINITY, f64::min)
+    };
+    struct Relaxed {
+        climbable: bool,
+        mobile: bool,
+        /// how far a pushed centre can be from the region, plus half the footprint's diagonal
+        spread_m: f64,
+        to_region_m: f64,
+    }
+    let objs: Vec<Relaxed> = model
+        .objects
+        .iter()
+        .map(|o| {
+            let s = o.footprint.size();
+            let to_region_m = to_region(&o.footprint);
+            let mobile = o.is_pushable()
+                && to_region_m <= r * std::f64::consts::SQRT_2 + crate::BESIDE_MARGIN_M + SLACK_M;
+            let approach = (s.x / 2.0 + r).hypot(s.y / 2.0 + r) + crate::BESIDE_MARGIN_M;
+            Relaxed {
+                climbable: o.is_climbable() && s.x >= spec.width_m && s.y >= spec.width_m,
+                mobile,
+                spread_m: approach + (s.x / 2.0).hypot(s.y / 2.0),
+                to_region_m,
+            }
+        })
+        .collect();
+    let level = model.robot.position_m.z;
+    let step_ok = |from_top: f64, to_top: f64| {
+        let rise = to_top - from_top;
+        rise > 0.0 && rise <= spec.max_climb_m + 1e-9
+    };
+    // objects the robot may stand on, grown from the ground
+    let n = model.objects.len();
+    let mut on = vec![false; n];
+    let mut frontier: Vec<usize> = Vec::new();
+    for (k, (o, x)) in model.objects.iter().zip(&objs).enumerate() {
+        if x.climbable
+            && step_ok(level, o.top_m())
+            && (x.mobile || x.to_region_m <= spec.reach_m + SLACK_M)
+        {
+            on[k] = true;
+            frontier.push(k);
+        }
+    }
+    while let Some(a) = frontier.pop() {
+        let (Some(oa), Some(xa)) = (model.objects.get(a), objs.get(a)) else {
+            continue;
+        };
+        for (b, (ob, xb)) in model.objects.iter().zip(&objs).enumerate() {
+            if on[b] || !xb.climbable || !step_ok(oa.top_m(), ob.top_m()) {
+                continue;
+            }
+            let near = match (xa.mobile, xb.mobile) {
+                (true, true) => true,
+                (false, false) => oa.footprint.gap(&ob.footprint) <= spec.reach_m,
+                (true, false) => xb.to_region_m <= spec.reach_m + xa.spread_m + SLACK_M,
+                (false, true) => xa.to_region_m <= spec.reach_m + xb.spread_m + SLACK_M,
+            } || oa.footprint.gap(&ob.footprint) <= spec.reach_m;
+            if near {
+                on[b] = true;
+                frontier.push(b);
+            }
+        }
+    }
+    !on.get(goal).copied().unwrap_or(false)
+}
+
 /// Whether some chain of object tops, each at most one climb above the last, leads from the robot's level to
 /// the goal's top (positions ignored): a cheap proof of infeasibility when it fails.
 fn heights_allow(model: &SceneModel, goal: &ObjectId) -> bool {
@@ -593,7 +689,10 @@ fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
 /// configuration. The first bound with a plan gives the shortest length; with a positive
 /// [`SearchLimits::slack_len`] one more run collects plans up to that many primitives longer. Before
 /// searching, a height check proves infeasibility at once when no chain of object heights leads from the
-/// robot's level to the goal's top.
+/// robot's level to the goal's top; and when the two cheapest bounds found nothing, a relaxation (every
+/// pushable box removed from the free space, pushed boxes anywhere near the robot's region) proves it when
+/// the robot can never get a climb chain near the goal, whatever it pushes (a robot shut in, corridors
+/// closed by immovable boxes).
 ///
 /// Plans are sorted by (length, cost in seconds, primitive keys); `complete` says the search was not cut by
 /// [`SearchLimits::max_expansions`], which makes the first plan a proven shortest one within the candidate
@@ -633,6 +732,10 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
         budget: limits.max_expansions,
     };
     for bound in min_finish..=limits.max_len {
+        // once the cheap bounds found nothing, try to prove that nothing exists at all
+        if bound == min_finish + 2 && relaxed_unreachable(model, &search.grid, goal_idx) {
+            break;
+        }
         let (plans, ok) = search.bounded(model, bound);
         if !ok {
             // out of budget: what was found is valid but not proven shortest
@@ -660,4 +763,129 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
     }
     result.expanded = search.expanded;
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ModelObject, RobotSpec, RobotState, Vec3};
+
+    /// A tiny deterministic generator (no rand in core).
+    struct Lcg(u64);
+    impl Lcg {
+        fn unit(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, a: f64, b: f64) -> f64 {
+            a + (b - a) * self.unit()
+        }
+    }
+
+    fn random_scene(g: &mut Lcg) -> SceneModel {
+        let mut objects = vec![ModelObject::new_platform(
+            "platform",
+            Vec2::new(g.range(5.5, 7.0), g.range(1.5, 4.5)),
+            Vec3::new(2.0, 2.0, 0.40),
+        )];
+        // a wall across the room with a gap somewhere, sometimes closed by an immovable box
+        let gap_y = g.range(1.0, 5.0);
+        objects.push(ModelObject::new_wall(
+            "wall_s",
+            Rect {
+                min: Vec2::new(3.0, 0.0),
+                max: Vec2::new(3.3, gap_y - 0.4),
+            },
+            1.0,
+        ));
+        objects.push(ModelObject::new_wall(
+            "wall_n",
+            Rect {
+                min: Vec2::new(3.0, gap_y + 0.4),
+                max: Vec2::new(3.3, 6.0),
+            },
+            1.0,
+        ));
+        for k in 0..(g.unit() * 4.0) as usize {
+            let (x, y) = if g.unit() < 0.3 {
+                (3.15, gap_y)
+            } else {
+                (g.range(0.5, 7.5), g.range(0.5, 5.5))
+            };
+            let movable = g.unit() < 0.7;
+            let h = [0.18, 0.20, 0.21, 0.30][(g.unit() * 4.0) as usize % 4];
+            objects.push(ModelObject::new_box(
+                format!("box_{k}"),
+                Vec2::new(x, y),
+                Vec3::new(0.6, 0.6, h),
+                movable,
+            ));
+        }
+        let area = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(8.0, 0.0),
+            Vec2::new(8.0, 6.0),
+            Vec2::new(0.0, 6.0),
+        ];
+        let robot = RobotState {
+            position_m: Vec3::new(g.range(0.4, 2.5), g.range(0.4, 5.6), 0.0),
+            yaw_rad: 0.0,
+            standing_on: None,
+        };
+        SceneModel::new(
+            area,
+            Rect {
+                min: Vec2::new(0.0, 0.0),
+                max: Vec2::new(8.0, 6.0),
+            },
+            RobotSpec::default(),
+            robot,
+            objects,
+        )
+    }
+
+    #[test]
+    fn the_relaxation_never_rules_out_a_scene_with_a_plan() {
+        let mut g = Lcg(7);
+        let goal = ObjectId::new("platform");
+        let (mut proofs, mut solved) = (0, 0);
+        for _ in 0..60 {
+            let m = random_scene(&mut g);
+            let Some(goal_idx) = m.index_of(&goal) else {
+                continue;
+            };
+            let grid = m.area_grid();
+            let limits = SearchLimits {
+                max_len: 6,
+                max_plans: 1,
+                max_expansions: 400,
+                slack_len: 0,
+            };
+            let mut search = Search {
+                goal: goal_idx,
+                min_finish: 2,
+                limits: &limits,
+                grid: grid.clone(),
+                memo: WalkMemo::new(),
+                expansions: HashMap::new(),
+                expanded: 0,
+                budget: limits.max_expansions,
+            };
+            let found = (2..=6).any(|b| !search.bounded(&m, b).0.is_empty());
+            let ruled_out = relaxed_unreachable(&m, &grid, goal_idx);
+            assert!(
+                !(found && ruled_out),
+                "the relaxation ruled out a solvable scene: {m}"
+            );
+            proofs += usize::from(ruled_out);
+            solved += usize::from(found);
+        }
+        assert!(
+            proofs > 0 && solved > 0,
+            "the sample should hold both kinds: {proofs} proofs, {solved} solved"
+        );
+    }
 }

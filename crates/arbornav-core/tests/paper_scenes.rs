@@ -107,3 +107,23 @@ fn belief_searches_with_unknown_movability_stay_quick_and_complete() {
         assert!(r.complete, "{name}: expanded {}", r.expanded);
     }
 }
+
+#[test]
+fn s1_with_both_corridors_closed_is_proven_impossible_at_once() {
+    // both corridor boxes immovable; a movable box to play with on the robot's side
+    let mut m = scenes::s1();
+    for o in &mut m.objects {
+        if o.id.as_str() == "red_box" {
+            o.movable = false;
+        }
+    }
+    m.objects.push(scenes::cube("toy_box", 2.0, 2.0, 0.2, true));
+    m.objects.sort_by(|a, b| a.id.cmp(&b.id));
+    let r = shortest_plans(&m, &ObjectId::new("platform"), &SearchLimits::default());
+    assert!(r.complete && r.plans.is_empty(), "{r:?}");
+    assert!(
+        r.expanded < 20,
+        "the relaxation proves it without searching: expanded {}",
+        r.expanded
+    );
+}
