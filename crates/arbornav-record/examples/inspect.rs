@@ -26,7 +26,11 @@ fn main() -> ExitCode {
         m.backend,
         m.model,
         m.versions,
-        if episode.truncated { " · TRUNCATED" } else { "" }
+        if episode.truncated {
+            " · TRUNCATED"
+        } else {
+            ""
+        }
     );
     for (topic, n) in &episode.message_counts {
         println!("  {topic:<14} {n:>5}");

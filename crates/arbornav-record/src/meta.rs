@@ -31,6 +31,9 @@ pub struct RecordingMeta {
     pub scenario_file_name: Option<String>,
     /// Text of the scenario file, stored as an attachment so that the recording can be replayed alone.
     pub scenario_text: Option<String>,
+    /// The planner's configuration as JSON (`arbornav_planner::PlannerConfig`), so that a replay can rebuild
+    /// the same planner.
+    pub planner_config: Option<String>,
 }
 
 impl RecordingMeta {
@@ -55,6 +58,7 @@ impl RecordingMeta {
             versions,
             scenario_file_name: None,
             scenario_text: None,
+            planner_config: None,
         }
     }
 
@@ -66,6 +70,12 @@ impl RecordingMeta {
     ) -> Self {
         self.scenario_file_name = Some(file_name.into());
         self.scenario_text = Some(text.into());
+        self
+    }
+
+    /// Stores the planner configuration (JSON) for replays.
+    pub fn with_planner_config(mut self, json: impl Into<String>) -> Self {
+        self.planner_config = Some(json.into());
         self
     }
 
@@ -117,6 +127,9 @@ impl RecordingMeta {
         if let Some(name) = self.attachment_name() {
             m.insert("scenario_file".to_string(), name);
         }
+        if let Some(config) = &self.planner_config {
+            m.insert("planner_config".to_string(), config.clone());
+        }
         for (component, version) in &self.versions {
             m.insert(format!("{VERSION_PREFIX}{component}"), version.clone());
         }
@@ -157,6 +170,7 @@ impl RecordingMeta {
             versions,
             scenario_file_name: m.get("scenario_file").cloned(),
             scenario_text: None,
+            planner_config: m.get("planner_config").cloned(),
         })
     }
 }
@@ -184,10 +198,15 @@ mod tests {
             model: "planner-v1".into(),
             endpoint: None,
         };
-        let meta =
-            RecordingMeta::new("S2", Method::Tree, 7, &backend).with_version("arbornav", "0.1.0");
+        let meta = RecordingMeta::new("S2", Method::Tree, 7, &backend)
+            .with_version("arbornav", "0.1.0")
+            .with_planner_config(r#"{"k":3}"#);
         let map = meta.to_metadata();
         assert_eq!(map.get("method").map(String::as_str), Some("tree"));
+        assert_eq!(
+            map.get("planner_config").map(String::as_str),
+            Some(r#"{"k":3}"#)
+        );
         assert_eq!(
             map.get("version.arbornav").map(String::as_str),
             Some("0.1.0")
