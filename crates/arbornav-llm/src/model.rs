@@ -175,3 +175,15 @@ pub trait ChatModel: Send + Sync {
     /// What this backend is.
     fn info(&self) -> BackendInfo;
 }
+
+/// A shared model is a model: wrappers such as the cassette recorder can take an `Arc<dyn ChatModel>`.
+#[async_trait::async_trait]
+impl<T: ChatModel + ?Sized> ChatModel for std::sync::Arc<T> {
+    async fn complete(&self, request: &ChatRequest) -> Result<ChatResponse, crate::LlmError> {
+        (**self).complete(request).await
+    }
+
+    fn info(&self) -> BackendInfo {
+        (**self).info()
+    }
+}

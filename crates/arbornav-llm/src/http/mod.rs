@@ -48,6 +48,8 @@ impl std::fmt::Debug for OpenAiModel {
 struct Inner {
     config: OpenAiConfig,
     url: String,
+    /// `url` without credentials, for error messages.
+    public_url: String,
     /// The base URL without credentials, for records.
     public_endpoint: String,
     client: reqwest::Client,
@@ -120,6 +122,7 @@ impl OpenAiModel {
         Ok(Self {
             inner: Arc::new(Inner {
                 url: format!("{base}/chat/completions"),
+                public_url: format!("{public_endpoint}/chat/completions"),
                 public_endpoint,
                 client,
                 endpoint,
@@ -167,8 +170,32 @@ fn saturating_u32(n: u64) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
-fn transport_message(e: &reqwest::Error) -> String {
-    // The URL holds no secret, but errors from proxies might echo headers: redact anyway.
+/// Removes `user:password@` after every `://` in a text (URLs inside error messages).
+fn strip_userinfo(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(pos) = rest.find("://") {
+        let (head, tail) = rest.split_at(pos + 3);
+        out.push_str(head);
+        let authority_end = tail
+            .find(|c: char| c == '/' || c == '?' || c == '#' || c.is_whitespace() || c == ')')
+            .unwrap_or(tail.len());
+        let authority = tail.get(..authority_end).unwrap_or("");
+        match authority.rfind('@') {
+            Some(at) => {
+                out.push_str(authority.get(at + 1..).unwrap_or(""));
+            }
+            None => out.push_str(authority),
+        }
+        rest = tail.get(authority_end..).unwrap_or("");
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The error chain of a transport failure, with the request URL replaced by its credential-free form
+/// and anything key-shaped redacted (proxies may echo headers).
+fn transport_message(e: &reqwest::Error, url: &str, public_url: &str) -> String {
     let mut msg = e.to_string();
     let mut source = std::error::Error::source(e);
     while let Some(s) = source {
@@ -176,7 +203,10 @@ fn transport_message(e: &reqwest::Error) -> String {
         msg.push_str(&s.to_string());
         source = s.source();
     }
-    redact_keys(&msg)
+    if url != public_url {
+        msg = msg.replace(url, public_url);
+    }
+    redact_keys(&strip_userinfo(&msg))
 }
 
 impl Inner {
@@ -297,11 +327,15 @@ impl Inner {
             };
         }
         if e.is_builder() {
-            return AttemptError::Fatal(LlmError::Config(transport_message(e)));
+            return AttemptError::Fatal(LlmError::Config(transport_message(
+                e,
+                &self.url,
+                &self.public_url,
+            )));
         }
         AttemptError::Retryable {
             error: LlmError::Transport {
-                message: transport_message(e),
+                message: transport_message(e, &self.url, &self.public_url),
                 attempts: 0,
             },
             retry_after: None,
@@ -565,6 +599,17 @@ mod tests {
             parse_turn(deep.as_bytes()),
             Err(LlmError::MalformedResponse { .. })
         ));
+    }
+
+    #[test]
+    fn userinfo_is_stripped_from_messages() {
+        assert_eq!(
+            strip_userinfo(
+                "error sending request for url (http://u:p@h:1/v1/chat) and https://x/y"
+            ),
+            "error sending request for url (http://h:1/v1/chat) and https://x/y"
+        );
+        assert_eq!(strip_userinfo("no url"), "no url");
     }
 
     #[test]
