@@ -170,3 +170,12 @@ fn the_complete_example_in_the_docs_is_valid() {
         r.plans.first().map(|p| p.key())
     );
 }
+
+/// `arbornav scenario show` prints this text: a change in wording or layout shows up in review.
+#[test]
+fn descriptions_of_the_builtins() {
+    for name in builtin_names() {
+        let s = Scenario::builtin(name).unwrap();
+        insta::assert_snapshot!(format!("describe_{name}"), s.describe());
+    }
+}
