@@ -560,6 +560,21 @@ async fn a_20_mb_body_is_cut_at_the_limit() {
         assert_eq!(s.requests().len(), 1);
         assert!(took < Duration::from_secs(2), "{took:?}");
     }
+    // The default limit (8 MiB), read chunk by chunk from a body without Content-Length.
+    let s = Server::start(vec![Reply::Huge {
+        bytes: 20 * 1024 * 1024,
+        content_length: false,
+    }])
+    .await;
+    let mut c = config(&s.url);
+    c.retry.request_timeout = Duration::from_secs(8);
+    let (r, _) = call(c, &schema_request()).await;
+    let e = r.unwrap_err();
+    assert!(
+        matches!(e, LlmError::BodyTooLarge { limit_bytes } if limit_bytes == 8 * 1024 * 1024),
+        "{e}"
+    );
+    assert_eq!(s.requests().len(), 1);
 }
 
 fn refuse_json_schema(body: &str) -> Reply {
