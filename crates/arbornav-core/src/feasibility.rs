@@ -23,6 +23,8 @@ pub const CLIMB_DURATION_S: f64 = 3.0;
 pub const PUSH_ATTEMPT_S: f64 = 2.0;
 /// Two heights closer than this are the same level, metres.
 const LEVEL_TOL_M: f64 = 0.02;
+/// Apparent overlaps between a pushed box and a neighbour below this are perception noise, metres.
+pub const NOISE_OVERLAP_M: f64 = 0.05;
 /// A push shorter than this is no push, metres.
 const MIN_PUSH_M: f64 = 1e-3;
 
@@ -176,6 +178,8 @@ fn fail<T>(reason: FailureReason, detail: impl Into<String>) -> Result<T, Infeas
 ///   (`Unreachable`), and sweep failures (`Blocked`, `OutsideArea`) are reported before walking ones.
 ///   A box with `movable == false` fails with `Immovable` only when the push would otherwise succeed: the
 ///   robot has to get there and try to find out, so the failure's duration counts the approach walk.
+///   A neighbour that seems to overlap the box by less than [`NOISE_OVERLAP_M`] at the start (noise in a
+///   belief) counts as touching it: the box may move away from it, not into it.
 /// * **climb_onto**: not walls (`InvalidTarget`); the object's top must be above the robot's level
 ///   (`WrongLevel`), the robot's centre within [`RobotSpec::reach_m`] of the footprint (`NotBeside`), the
 ///   rise at most [`RobotSpec::max_climb_m`] (`TooHigh`) and the top at least as wide as the robot in both
@@ -287,6 +291,21 @@ fn convex_overlaps_rect(hull: &[Vec2], r: &Rect) -> bool {
         }
     }
     true
+}
+
+/// Beliefs are noisy: a box may appear to overlap its neighbour by a few centimetres. For the sweep check
+/// such an `other` (overlapping the pushed box's start footprint by less than
+/// [`NOISE_OVERLAP_M`]) is shrunk until they just touch, so that the box can be pushed away from it but
+/// not into it. Ground truth never overlaps, so there it changes nothing.
+fn tolerated(other: &Rect, start: &Rect) -> Rect {
+    let ox = other.max.x.min(start.max.x) - other.min.x.max(start.min.x);
+    let oy = other.max.y.min(start.max.y) - other.min.y.max(start.min.y);
+    let pen = ox.min(oy);
+    if pen > 0.0 && pen < NOISE_OVERLAP_M {
+        other.inflate(-(pen + 2.0 * TOUCH_EPS_M))
+    } else {
+        *other
+    }
 }
 
 /// Whether `p` lies strictly inside the convex polygon `hull` (counter-clockwise).
@@ -674,12 +693,9 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                     format!("{} would leave the area on its way {dir}", b.id),
                 );
             }
-            if let Some(o) = m
-                .objects
-                .iter()
-                .enumerate()
-                .find(|(k, o)| *k != bi && convex_overlaps_rect(&hull, &o.footprint))
-            {
+            if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
+                *k != bi && convex_overlaps_rect(&hull, &tolerated(&o.footprint, &b.footprint))
+            }) {
                 return fail(
                     FailureReason::Blocked,
                     format!("{} would hit {} on its way {dir}", b.id, o.1.id),

@@ -607,3 +607,31 @@ fn beliefs_assume_untried_boxes_movable() {
         Rect::from_center(Vec2::new(3.0, 2.0), 0.6, 0.6)
     );
 }
+
+#[test]
+fn a_belief_box_that_seems_to_overlap_a_wall_can_still_be_pushed_away() {
+    // the box appears 2 cm into the wall north of it
+    let m = model(
+        8.0,
+        5.0,
+        robot_at(1.0, 2.0),
+        vec![
+            cube("red_box", 3.0, 2.0, 0.18, true),
+            wall("w", 2.0, 2.28, 4.0, 2.6),
+        ],
+    );
+    // along the wall: the sweep starts touching it (after the noise tolerance) and moves away
+    assert!(
+        m.check(&Primitive::push_to("red_box", Target::point(5.0, 2.0)))
+            .is_ok()
+    );
+    // into it: blocked; away from it: no room for the robot between box and wall
+    assert_eq!(
+        reason(&m, &Primitive::push_to("red_box", Target::point(3.0, 3.5))),
+        FailureReason::Blocked
+    );
+    assert_eq!(
+        reason(&m, &Primitive::push_to("red_box", Target::point(3.0, 1.0))),
+        FailureReason::Unreachable
+    );
+}
