@@ -28,6 +28,31 @@ fn bench(c: &mut Criterion) {
             b.iter(|| shortest_plans(black_box(&belief), &goal, &SearchLimits::quick()))
         });
     }
+    // what the planner's offline backend asks: one primitive of slack for alternatives
+    let slack = SearchLimits {
+        max_len: 10,
+        max_plans: 8,
+        max_expansions: 3_000,
+        slack_len: 1,
+    };
+    let belief_s1 = scenes::as_belief(scenes::s1());
+    c.bench_function("slack1_belief/s1", |b| {
+        b.iter(|| shortest_plans(black_box(&belief_s1), &goal, &slack))
+    });
+    // both corridors closed by immovable boxes, a movable box to play with: proven impossible
+    let mut closed = scenes::s1();
+    for o in &mut closed.objects {
+        if o.id.as_str() == "red_box" {
+            o.movable = false;
+        }
+    }
+    closed
+        .objects
+        .push(scenes::cube("toy_box", 2.0, 2.0, 0.2, true));
+    closed.objects.sort_by(|a, b| a.id.cmp(&b.id));
+    c.bench_function("infeasible/s1_closed", |b| {
+        b.iter(|| shortest_plans(black_box(&closed), &goal, &SearchLimits::default()))
+    });
     let s1 = scenes::s1();
     let walk = Primitive::walk_to(Target::beside("platform", Side::West));
     c.bench_function("check/walk_s1", |b| b.iter(|| black_box(&s1).check(&walk)));
