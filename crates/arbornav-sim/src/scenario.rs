@@ -256,8 +256,11 @@ impl Scenario {
         if !meaningful {
             return Err(ScenarioError::Empty { origin });
         }
-        let raw: RawScenario = toml::from_str(text).map_err(|e| parse_error(&origin, text, &e))?;
-        let scenario = Self::from_raw(raw, text, origin);
+        // Editors on Windows may start a UTF-8 file with a byte-order mark, which TOML does not allow.
+        let body = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let raw: RawScenario = toml::from_str(body).map_err(|e| parse_error(&origin, body, &e))?;
+        let mut scenario = Self::from_raw(raw, body, origin);
+        scenario.source = text.to_string();
         scenario.validate()?;
         Ok(scenario)
     }

@@ -179,3 +179,28 @@ fn descriptions_of_the_builtins() {
         insta::assert_snapshot!(format!("describe_{name}"), s.describe());
     }
 }
+
+#[test]
+fn windows_line_endings_and_a_byte_order_mark_are_accepted() {
+    let s1 = Scenario::builtin("S1").unwrap();
+    let crlf = format!("\u{feff}{}", s1.source_text().replace('\n', "\r\n"));
+    let s = Scenario::from_toml_str(&crlf, "s1-windows.toml").unwrap();
+    assert_eq!(s.objects, s1.objects);
+    assert_eq!(
+        s.source_text(),
+        crlf,
+        "the source text is kept byte for byte"
+    );
+    // Line numbers still count from the first line.
+    let bad = crlf.replace("fov_deg = 120.0", "fov_deg = 0.0");
+    let e = Scenario::from_toml_str(&bad, "s1-windows.toml")
+        .unwrap_err()
+        .to_string();
+    let line = s1
+        .source_text()
+        .lines()
+        .position(|l| l.starts_with("fov_deg"))
+        .unwrap()
+        + 1;
+    assert!(e.contains(&format!("line {line}: `robot.fov_deg`")), "{e}");
+}
