@@ -82,7 +82,8 @@ pub struct SearchResult {
     /// Whether the search covered everything it had to (see [`shortest_plans`]): then `plans[0]` is a
     /// shortest plan, and an empty `plans` proves there is none within `max_len`.
     pub complete: bool,
-    /// States expanded.
+    /// States processed (closed and, unless in the last layer, expanded), summed over the deepening runs:
+    /// what [`SearchLimits::max_expansions`] bounds.
     pub expanded: usize,
 }
 
@@ -699,6 +700,30 @@ fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
 /// set and an empty list a proof that no plan of at most `max_len` primitives exists in it.
 ///
 /// An unknown goal gives no plan (complete: the model holds none); a goal already reached, one empty plan.
+///
+/// ```
+/// use arbornav_core::*;
+///
+/// // A 0.18 m box west of a 0.40 m platform: push it beside the platform, climb it, climb the platform.
+/// let robot = RobotState { position_m: Vec3::new(1.0, 1.0, 0.0), yaw_rad: 0.0, standing_on: None };
+/// let objects = vec![
+///     ModelObject::new_box("red_box", Vec2::new(2.5, 3.5), Vec3::new(0.6, 0.6, 0.18), true),
+///     ModelObject::new_platform("platform", Vec2::new(6.0, 2.5), Vec3::new(2.0, 2.0, 0.40)),
+/// ];
+/// let bounds = Rect { min: Vec2::new(0.0, 0.0), max: Vec2::new(8.0, 5.0) };
+/// let mut model = SceneModel::new(Vec::new(), bounds, RobotSpec::default(), robot, objects);
+/// let goal = ObjectId::new("platform");
+/// assert_eq!(model.check(&Primitive::climb_onto("platform")).unwrap_err().reason, FailureReason::NotBeside);
+///
+/// let result = shortest_plans(&model, &goal, &SearchLimits::default());
+/// assert!(result.complete);
+/// let best = &result.plans[0];
+/// assert_eq!(best.len(), 3);
+/// for p in &best.primitives {
+///     model.apply(p).unwrap();
+/// }
+/// assert!(model.goal_reached(&goal));
+/// ```
 pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits) -> SearchResult {
     let mut result = SearchResult {
         plans: Vec::new(),
