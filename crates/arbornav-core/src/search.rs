@@ -26,12 +26,13 @@ pub struct SearchLimits {
 }
 
 impl Default for SearchLimits {
-    /// The reference search: plans of up to 10 primitives, exhaustive within a generous budget.
+    /// The reference search: plans of up to 10 primitives, exhaustive within 5 000 expansions (about 0.2 ms
+    /// of CPU each: the paper's scenarios need under 100, a random cluttered room rarely hits the cap).
     fn default() -> Self {
         Self {
             max_len: 10,
             max_plans: 8,
-            max_expansions: 20_000,
+            max_expansions: 5_000,
             slack_len: 0,
         }
     }
