@@ -6,8 +6,15 @@
 #   4. stop the server, replay the cassette offline and compare with the live answers,
 #   5. grep every file the tests wrote for the (fake) API key.
 # The server is stopped on every exit path.
+#
+# Usage: bash scripts/ci-llm.sh [after-tests]   (both forms do the whole check; a server already started
+# by `scripts/local-llm.sh start` on the same port is reused, and stopped before the replay.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+case "${1:-after-tests}" in
+    after-tests) ;;
+    *) echo "usage: $0 [after-tests]" >&2; exit 2 ;;
+esac
 
 export ARBORNAV_LLM_PORT="${ARBORNAV_LLM_PORT:-8089}"
 ARTIFACTS="${ARBORNAV_LLM_ARTIFACTS:-$(mktemp -d "${TMPDIR:-/tmp}/arbornav-llm-ci.XXXXXX")}"

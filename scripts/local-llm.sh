@@ -7,12 +7,21 @@
 #   scripts/local-llm.sh stop     stop the server started by `start` on that port
 #   scripts/local-llm.sh install  only install (venv, wheel, model)
 #   scripts/local-llm.sh status   print the base URL if the server answers, exit 1 otherwise
+#   source scripts/local-llm.sh start   the same as start, and exports ARBORNAV_LOCAL_LLM_URL
 #
 # Environment: ARBORNAV_CACHE (default ~/.cache/arbornav), ARBORNAV_LLM_PORT (default 8089),
 # ARBORNAV_LLM_THREADS (default 2), ARBORNAV_LLM_READY_SECS (default 300).
 # The llama.cpp build is pinned and built without native CPU detection: the default native build crashes
 # on VMs that report AVX-512/AMX they do not fully allow. Building takes ~12 min on 2 cores; the wheel is
 # kept in $ARBORNAV_CACHE/wheels and reused.
+
+# Sourced (`source scripts/local-llm.sh start`): run in a child shell, so that this script's options and
+# exits do not touch the caller, and export the URL into the caller's environment.
+if [ "${BASH_SOURCE[0]}" != "$0" ]; then
+    ARBORNAV_LOCAL_LLM_URL="$(bash "${BASH_SOURCE[0]}" "${1:-start}")" || return 1
+    export ARBORNAV_LOCAL_LLM_URL
+    return 0
+fi
 set -euo pipefail
 
 CACHE="${ARBORNAV_CACHE:-$HOME/.cache/arbornav}"
