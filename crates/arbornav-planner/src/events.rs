@@ -251,7 +251,7 @@ pub struct TimedEvent {
 }
 
 /// Receives an episode's events in order. Called on the episode's task; keep it cheap or buffer.
-pub trait EventSink: Send {
+pub trait EventSink: Send + Sync {
     fn on_event(&mut self, event: &TimedEvent);
 }
 

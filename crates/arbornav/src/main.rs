@@ -1,1 +1,328 @@
-fn main() {}
+//! The `arbornav` command line: the benchmark (default), single episodes, scenarios, replays.
+
+use anyhow::{Context, Result, bail};
+use arbornav::bench::{BenchConfig, Ending};
+use arbornav::llm::Pricing;
+use arbornav::planner::{Aggregator, Method};
+use arbornav::sim::Scenario;
+use arbornav::{PlannerOptions, progress_for_stdout};
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+mod backend;
+mod commands;
+
+use backend::{ModelArgs, build_model};
+
+/// Interactive navigation for quadrupeds with language-model task planning.
+///
+/// Without a subcommand, runs the benchmark (Table 1 of the paper) with the offline backend.
+#[derive(Parser, Debug)]
+#[command(name = "arbornav", version, args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    bench: BenchArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run scenarios × methods × runs and print the table beside the paper's (the default command).
+    Bench(BenchArgs),
+    /// Run one episode and print its trace.
+    Run(RunArgs),
+    /// Validate or describe scenario files.
+    #[command(subcommand)]
+    Scenario(ScenarioCommand),
+    /// Print a recorded episode's timeline; optionally rerun the planner against its recorded answers.
+    Replay(ReplayArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum ScenarioCommand {
+    /// Validate scenario files; exits non-zero if any has an error.
+    Check {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Describe a scenario's layout in words and print the optimal plan of the reference planner.
+    Show {
+        /// A scenario file, or a built-in name (S1..S4).
+        scenario: String,
+    },
+}
+
+#[derive(Args, Debug, Clone)]
+struct PlannerArgs {
+    /// Plans proposed per expansion by the tree method.
+    #[arg(long, default_value_t = 3)]
+    k: u32,
+    /// Discount factor γ of the backup, eq. (1).
+    #[arg(long, default_value_t = 0.9)]
+    gamma: f64,
+    /// Backup aggregator over children: sum (eq. (1)) or max.
+    #[arg(long, default_value = "sum")]
+    aggregator: String,
+    /// Sampling temperature sent with every request.
+    #[arg(long, default_value_t = 0.7)]
+    temperature: f32,
+    /// Pricing table (TOML); default: the embedded assets/pricing.toml.
+    #[arg(long)]
+    pricing: Option<PathBuf>,
+    /// Model id that tokens are priced as (default: the table's paper price list for the offline backend,
+    /// else the model id).
+    #[arg(long)]
+    price_as: Option<String>,
+}
+
+#[derive(Args, Debug, Clone)]
+struct BenchArgs {
+    /// Scenarios: built-in names (S1..S4) or files, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "S1,S2,S3,S4")]
+    scenarios: Vec<String>,
+    /// Methods, comma-separated: without_replan, step_based, failure_based, cognition_based, tree.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "without_replan,step_based,failure_based,cognition_based,tree"
+    )]
+    methods: Vec<String>,
+    /// Runs per scenario and method.
+    #[arg(long, default_value_t = 10)]
+    runs: u32,
+    /// Benchmark seed; each episode's seed derives from it and the episode's key.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Episodes in parallel (sharing one rate-limited client). Default: the number of cores.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Stop starting episodes once the cost so far reaches this many USD.
+    #[arg(long)]
+    cost_cap_usd: Option<f64>,
+    /// Skip episodes already in OUT/episodes.jsonl.
+    #[arg(long)]
+    resume: bool,
+    /// Output folder.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Record one MCAP file per episode under OUT/mcap/.
+    #[arg(long)]
+    record: bool,
+    /// Minimum wall time per episode in milliseconds (to watch a run live).
+    #[arg(long)]
+    pace_ms: Option<u64>,
+    /// No per-episode output.
+    #[arg(long, short)]
+    quiet: bool,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    planner: PlannerArgs,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// A built-in scenario name (S1..S4) or a scenario file.
+    #[arg(long, default_value = "S1")]
+    scenario: String,
+    #[arg(long, default_value = "tree")]
+    method: String,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Record the episode to this MCAP file.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Print the events as JSON Lines instead of a readable timeline.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    planner: PlannerArgs,
+}
+
+#[derive(Args, Debug)]
+struct ReplayArgs {
+    /// A recording made by `arbornav run --record` or `arbornav bench --record`.
+    file: PathBuf,
+    /// Rerun the planner against the recorded answers and report whether every decision reproduces.
+    #[arg(long)]
+    rerun: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => commands_bench(cli.bench),
+        Some(Command::Bench(args)) => commands_bench(args),
+        Some(Command::Run(args)) => commands::run(args),
+        Some(Command::Scenario(ScenarioCommand::Check { files })) => {
+            commands::scenario_check(&files)
+        }
+        Some(Command::Scenario(ScenarioCommand::Show { scenario })) => {
+            commands::scenario_show(&scenario)
+        }
+        Some(Command::Replay(args)) => commands::replay(&args.file, args.rerun),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A built-in scenario by name, else a file.
+fn load_scenario(s: &str) -> Result<Scenario> {
+    let path = Path::new(s);
+    if path.exists() || s.ends_with(".toml") {
+        return Ok(Scenario::from_path(path)?);
+    }
+    Scenario::builtin(s).map_err(|e| {
+        anyhow::anyhow!(
+            "{e}\n(`{s}` is neither a file nor a built-in scenario: {})",
+            arbornav::sim::builtin_names().join(", ")
+        )
+    })
+}
+
+fn planner_options(args: &PlannerArgs, model: &ModelArgs) -> Result<PlannerOptions> {
+    let pricing = match &args.pricing {
+        Some(p) => Pricing::from_file(p)
+            .with_context(|| format!("cannot load pricing table {}", p.display()))?,
+        None => Pricing::embedded()?,
+    };
+    let mut opts = PlannerOptions::with_pricing(pricing);
+    opts.k = args.k;
+    opts.gamma = args.gamma;
+    opts.temperature = args.temperature;
+    opts.aggregator = match args.aggregator.as_str() {
+        "sum" => Aggregator::Sum,
+        "max" => Aggregator::Max,
+        other => bail!("unknown aggregator `{other}` (sum or max)"),
+    };
+    if let Some(m) = &args.price_as {
+        opts.pricing_model = m.clone();
+    } else if model.backend == backend::BackendKind::Openai {
+        if let Some(m) = model
+            .model
+            .clone()
+            .or_else(|| std::env::var("ARBORNAV_MODEL").ok())
+        {
+            opts.pricing_model = m;
+        }
+    }
+    if opts.pricing.price(&opts.pricing_model).is_none() {
+        bail!(
+            "no price for model `{}` in the pricing table; pass --price-as MODEL or --pricing FILE",
+            opts.pricing_model
+        );
+    }
+    Ok(opts)
+}
+
+/// Ctrl-C handling: the first interrupt asks the run to stop cleanly, the second exits at once.
+fn install_interrupt(rt: &tokio::runtime::Runtime) -> tokio::sync::watch::Receiver<bool> {
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    rt.spawn(async move {
+        if tokio::signal::ctrl_c().await.is_ok() {
+            eprintln!(
+                "\ninterrupt: finishing open recordings (press Ctrl-C again to exit at once)"
+            );
+            let _ = tx.send(true);
+            if tokio::signal::ctrl_c().await.is_ok() {
+                std::process::exit(130);
+            }
+        }
+    });
+    rx
+}
+
+fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
+    let scenarios: Vec<Arc<Scenario>> = args
+        .scenarios
+        .iter()
+        .map(|s| load_scenario(s).map(Arc::new))
+        .collect::<Result<_>>()?;
+    let methods: Vec<Method> = args
+        .methods
+        .iter()
+        .map(|m| m.parse::<Method>().map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
+    if args.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    if let Some(cap) = args.cost_cap_usd {
+        if !(cap.is_finite() && cap >= 0.0) {
+            bail!("--cost-cap-usd must be a non-negative number");
+        }
+    }
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2)
+    });
+    let planner = planner_options(&args.planner, &args.model)?;
+    let model = build_model(&args.model)?;
+    let cfg = BenchConfig {
+        scenarios,
+        methods,
+        runs: args.runs,
+        seed: args.seed,
+        jobs,
+        cost_cap_usd: args.cost_cap_usd,
+        resume: args.resume,
+        out_dir: args.out.clone(),
+        record: args.record,
+        pace: args.pace_ms.map(Duration::from_millis),
+        planner,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(jobs.max(1))
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    let interrupt = install_interrupt(&rt);
+    let started = Instant::now();
+    let progress: Arc<dyn arbornav::Progress> = Arc::from(progress_for_stdout(args.quiet));
+    let outcome = rt.block_on(arbornav::run_benchmark(&cfg, model, progress, interrupt))?;
+    let wall = started.elapsed();
+
+    let text = outcome.table.to_text();
+    std::fs::write(cfg.out_dir.join("table.md"), outcome.table.to_markdown())?;
+    std::fs::write(cfg.out_dir.join("table.csv"), outcome.table.to_csv())?;
+    std::fs::write(cfg.out_dir.join("table.txt"), &text)?;
+    println!("\n{text}");
+    let total = cfg.scenarios.len() * cfg.methods.len() * cfg.runs as usize;
+    println!(
+        "{} of {} episodes ({} resumed) in {:.3} s wall time{}; results in {}",
+        outcome.lines.len(),
+        total,
+        outcome.resumed,
+        wall.as_secs_f64(),
+        if cfg.record { ", recorded" } else { "" },
+        cfg.out_dir.display()
+    );
+    for (key, err) in &outcome.errors {
+        eprintln!("episode {} did not run: {err}", key.stem());
+    }
+    Ok(match outcome.ending {
+        Ending::Complete if outcome.errors.is_empty() => ExitCode::SUCCESS,
+        Ending::Complete => ExitCode::FAILURE,
+        Ending::CostCapReached => {
+            println!(
+                "stopped at the cost cap; rerun with --resume and a higher --cost-cap-usd to continue"
+            );
+            ExitCode::from(3)
+        }
+        Ending::Interrupted => {
+            println!("interrupted; rerun the same command with --resume to finish");
+            ExitCode::from(130)
+        }
+    })
+}

@@ -1,0 +1,263 @@
+//! The benchmark: scenarios × methods × runs, episodes in parallel, results appended as they finish,
+//! a cost cap, clean interruption, and resumption.
+
+use crate::results::{EpisodeKey, EpisodeLine, LineWriter, episode_seed, read_lines};
+use crate::table::{Table, aggregate};
+use anyhow::{Context, Result};
+use arbornav_llm::ChatModel;
+use arbornav_planner::{EpisodeSummary, Method};
+use arbornav_sim::Scenario;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::sync::{Semaphore, watch};
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    pub scenarios: Vec<Arc<Scenario>>,
+    pub methods: Vec<Method>,
+    pub runs: u32,
+    pub seed: u64,
+    /// Episodes in flight at once.
+    pub jobs: usize,
+    /// Stop starting episodes once the cost so far reaches this, USD.
+    pub cost_cap_usd: Option<f64>,
+    /// Skip episodes already in `episodes.jsonl`.
+    pub resume: bool,
+    pub out_dir: PathBuf,
+    /// Write one MCAP file per episode under `out_dir/mcap/`.
+    pub record: bool,
+    /// Minimum wall time per episode (for watching a run live, and for interruption tests).
+    pub pace: Option<Duration>,
+    pub planner: crate::PlannerOptions,
+}
+
+/// Progress reports, called from the benchmark's tasks.
+pub trait Progress: Send + Sync {
+    fn start(&self, total: u64, already_done: u64);
+    fn episode_done(&self, line: &EpisodeLine, totals: &Totals);
+    fn message(&self, text: &str);
+    fn finish(&self);
+}
+
+/// Running totals.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Totals {
+    pub done: u64,
+    pub successes: u64,
+    pub cost_usd: f64,
+}
+
+/// How a benchmark ended.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Ending {
+    Complete,
+    Interrupted,
+    CostCapReached,
+}
+
+/// The result of a benchmark.
+#[derive(Clone, Debug)]
+pub struct BenchOutcome {
+    pub lines: Vec<EpisodeLine>,
+    pub table: Table,
+    pub ending: Ending,
+    pub wall_time: Duration,
+    /// Episodes that failed to run at all (an error, not an unsuccessful episode), with the error.
+    pub errors: Vec<(EpisodeKey, String)>,
+    /// Episodes skipped because `--resume` found them done.
+    pub resumed: usize,
+}
+
+/// Runs the benchmark. `interrupt` turning `true` stops starting episodes and cancels those in flight (their
+/// recordings are closed so they stay readable; their lines are not written, so `--resume` reruns them).
+pub async fn run_benchmark(
+    cfg: &BenchConfig,
+    model: Arc<dyn ChatModel>,
+    progress: Arc<dyn Progress>,
+    mut interrupt: watch::Receiver<bool>,
+) -> Result<BenchOutcome> {
+    let started = Instant::now();
+    std::fs::create_dir_all(&cfg.out_dir)
+        .with_context(|| format!("cannot create output folder {}", cfg.out_dir.display()))?;
+    if cfg.record {
+        std::fs::create_dir_all(cfg.out_dir.join("mcap"))?;
+    }
+    let jsonl = cfg.out_dir.join("episodes.jsonl");
+    let (mut done, torn) = if cfg.resume {
+        read_lines(&jsonl)?
+    } else {
+        (BTreeMap::new(), None)
+    };
+    if let Some(line) = torn {
+        progress.message(&format!(
+            "{}:{line}: ignoring a torn last line (the run was killed while writing it)",
+            jsonl.display()
+        ));
+    }
+    let scenario_names: Vec<String> = cfg.scenarios.iter().map(|s| s.name.clone()).collect();
+    let mut wanted = Vec::new();
+    for sc in &cfg.scenarios {
+        for &method in &cfg.methods {
+            for run in 0..cfg.runs {
+                wanted.push((
+                    EpisodeKey {
+                        scenario: sc.name.clone(),
+                        method,
+                        run,
+                    },
+                    sc.clone(),
+                ));
+            }
+        }
+    }
+    let resumed = wanted.iter().filter(|(k, _)| done.contains_key(k)).count();
+    let mut writer = LineWriter::open(&jsonl, cfg.resume, &done)?;
+    let todo: Vec<_> = wanted
+        .iter()
+        .filter(|(k, _)| !done.contains_key(k))
+        .cloned()
+        .collect();
+    progress.start(wanted.len() as u64, resumed as u64);
+
+    let mut totals = Totals {
+        done: resumed as u64,
+        successes: wanted
+            .iter()
+            .filter(|(k, _)| done.get(k).is_some_and(|l| l.summary.success))
+            .count() as u64,
+        cost_usd: wanted
+            .iter()
+            .filter_map(|(k, _)| done.get(k))
+            .map(|l| l.summary.cost_usd)
+            .sum(),
+    };
+
+    let semaphore = Arc::new(Semaphore::new(cfg.jobs.max(1)));
+    let (tx, mut rx) =
+        tokio::sync::mpsc::channel::<(EpisodeKey, Result<EpisodeLine>)>(cfg.jobs.max(1) * 2);
+    let mut ending = Ending::Complete;
+    let mut errors = Vec::new();
+    let mut in_flight = 0usize;
+    let mut queue = todo.into_iter();
+    let cap_reached = |t: &Totals| cfg.cost_cap_usd.is_some_and(|cap| t.cost_usd >= cap);
+    let mut stop_starting = cap_reached(&totals);
+    if stop_starting {
+        ending = Ending::CostCapReached;
+    }
+
+    let flag = interrupt.clone();
+    loop {
+        // start as many as allowed
+        while !stop_starting && semaphore.available_permits() > 0 {
+            let Some((key, scenario)) = queue.next() else {
+                break;
+            };
+            let permit = semaphore.clone().acquire_owned().await?;
+            let seed = episode_seed(cfg.seed, &key);
+            let model = model.clone();
+            let tx = tx.clone();
+            let mcap = cfg.record.then(|| {
+                cfg.out_dir
+                    .join("mcap")
+                    .join(format!("{}.mcap", key.stem()))
+            });
+            let rel_mcap = mcap.as_ref().map(|_| format!("mcap/{}.mcap", key.stem()));
+            let opts = cfg.planner.clone();
+            let pace = cfg.pace;
+            let mut stop = interrupt.clone();
+            in_flight += 1;
+            tokio::spawn(async move {
+                let t0 = Instant::now();
+                let run = crate::episode::run_episode(
+                    &scenario,
+                    key.method,
+                    seed,
+                    model,
+                    &opts,
+                    mcap.as_deref(),
+                );
+                let result = tokio::select! {
+                    r = run => r,
+                    _ = stop.wait_for(|v| *v) => Err(anyhow::anyhow!("interrupted")),
+                };
+                if let (Some(p), Ok(_)) = (pace, &result) {
+                    let left = p.saturating_sub(t0.elapsed());
+                    tokio::select! {
+                        _ = tokio::time::sleep(left) => {},
+                        _ = stop.wait_for(|v| *v) => {},
+                    }
+                }
+                let line = result.map(|summary: EpisodeSummary| EpisodeLine {
+                    key: key.clone(),
+                    episode_seed: seed,
+                    summary,
+                    mcap: rel_mcap,
+                });
+                drop(permit);
+                let _ = tx.send((key, line)).await;
+            });
+        }
+        if in_flight == 0 {
+            break;
+        }
+        tokio::select! {
+            Some((key, line)) = rx.recv() => {
+                in_flight -= 1;
+                match line {
+                    Ok(line) if !*flag.borrow() => {
+                        writer.append(&line)?;
+                        totals.done += 1;
+                        totals.successes += u64::from(line.summary.success);
+                        totals.cost_usd += line.summary.cost_usd;
+                        progress.episode_done(&line, &totals);
+                        done.insert(key, line);
+                        if !stop_starting && cap_reached(&totals) {
+                            stop_starting = true;
+                            ending = Ending::CostCapReached;
+                            progress.message(&format!("cost cap reached ({:.4} USD): no new episodes", totals.cost_usd));
+                        }
+                    }
+                    Ok(_) => {}
+                    Err(_) if *flag.borrow() => {}
+                    Err(e) => {
+                        progress.message(&format!("episode {} failed to run: {e:#}", key.stem()));
+                        errors.push((key, format!("{e:#}")));
+                    }
+                }
+            }
+            _ = interrupt.wait_for(|v| *v), if !stop_starting || ending != Ending::Interrupted => {
+                stop_starting = true;
+                ending = Ending::Interrupted;
+                progress.message("interrupted: closing recordings; rerun with --resume to finish");
+            }
+        }
+    }
+    progress.finish();
+
+    let lines: Vec<EpisodeLine> = wanted
+        .iter()
+        .filter_map(|(k, _)| done.get(k).cloned())
+        .collect();
+    let summaries: Vec<EpisodeSummary> = lines.iter().map(|l| l.summary.clone()).collect();
+    let optimal = cfg
+        .scenarios
+        .iter()
+        .map(|s| (s.name.clone(), crate::episode::optimal_length(s)))
+        .collect();
+    let table = Table {
+        rows: aggregate(&summaries, &scenario_names),
+        optimal,
+        caption: cfg.planner.caption(model.info()),
+    };
+    Ok(BenchOutcome {
+        lines,
+        table,
+        ending,
+        wall_time: started.elapsed(),
+        errors,
+        resumed,
+    })
+}

@@ -1,0 +1,190 @@
+//! The five methods of Table 1 on scenarios S1–S4 with the offline backend, through the perfect-controller
+//! environment of arbornav-sim: the behaviours the paper reports, asserted.
+
+#![allow(clippy::unwrap_used)]
+
+use arbornav_core::Primitive;
+use arbornav_planner::{EpisodeEvent, EpisodeSummary, Method, OfflineModel, Planner, VecSink};
+use arbornav_sim::{PerfectEnv, Scenario};
+use std::sync::Arc;
+
+struct Run {
+    summary: EpisodeSummary,
+    cognitions: Vec<arbornav_planner::Cognition>,
+    executed: Vec<(Primitive, Option<arbornav_core::FailureReason>)>,
+    pruned_after_failure: bool,
+}
+
+async fn run(scenario: &str, method: Method, seed: u64) -> Run {
+    let scenario = Scenario::builtin(scenario).unwrap();
+    let mut env = PerfectEnv::new(&scenario, seed);
+    let planner = Planner::builder()
+        .method(method)
+        .model(Arc::new(OfflineModel::new()))
+        .seed(seed)
+        .build()
+        .unwrap();
+    let mut sink = VecSink::default();
+    let summary = planner.run_episode(&mut env, &mut sink).await.unwrap();
+    let mut executed = Vec::new();
+    let mut failed_seen = false;
+    let mut pruned_after_failure = false;
+    let mut cognitions = Vec::new();
+    for e in &sink.0 {
+        match &e.event {
+            EpisodeEvent::Advice(a) => cognitions.push(a.cognition),
+            EpisodeEvent::Executed {
+                primitive, outcome, ..
+            } => {
+                executed.push((primitive.clone(), outcome.failure));
+                failed_seen |= !outcome.is_success();
+            }
+            EpisodeEvent::Arborist(edit) if failed_seen && !edit.prune.is_empty() => {
+                pruned_after_failure = true
+            }
+            _ => {}
+        }
+    }
+    Run {
+        summary,
+        cognitions,
+        executed,
+        pruned_after_failure,
+    }
+}
+
+fn show(r: &Run) -> String {
+    let steps: Vec<String> = r
+        .executed
+        .iter()
+        .map(|(p, f)| match f {
+            None => p.to_string(),
+            Some(why) => format!("{p} [failed: {why}]"),
+        })
+        .collect();
+    format!(
+        "{} ({})\n  {}",
+        r.summary.end_reason,
+        r.summary.plan_length,
+        steps.join("\n  ")
+    )
+}
+
+fn pushes(r: &Run, object: &str) -> Vec<bool> {
+    r.executed
+        .iter()
+        .filter_map(|(p, ok)| match p {
+            Primitive::PushTo { object: o, .. } if o.as_str() == object => Some(ok.is_none()),
+            _ => None,
+        })
+        .collect()
+}
+
+fn climbs(r: &Run, object: &str) -> bool {
+    r.executed.iter().any(|(p, f)| {
+        f.is_none() && matches!(p, Primitive::ClimbOnto { object: o } if o.as_str() == object)
+    })
+}
+
+#[tokio::test]
+async fn every_method_runs_on_every_scenario_and_the_full_method_succeeds() {
+    for scenario in ["S1", "S2", "S3", "S4"] {
+        for method in Method::ALL {
+            let r = run(scenario, method, 1).await;
+            let s = &r.summary;
+            assert!(s.plan_length <= 10, "{scenario} {method}: {}", show(&r));
+            assert!(s.roles.contains_key("proposer"), "{scenario} {method}");
+            assert!(s.cost_usd > 0.0);
+            if method == Method::Tree {
+                assert!(s.success, "{scenario} tree: {}", show(&r));
+            }
+        }
+    }
+}
+
+#[tokio::test]
+async fn s1_full_method_recovers_from_the_immovable_blue_box_by_pruning_and_pushing_red() {
+    for seed in [1, 2, 3] {
+        let r = run("S1", Method::Tree, seed).await;
+        assert!(r.summary.success, "{}", show(&r));
+        // The nearer blue box is the first guess, and pushing it fails (immovable, or its way blocked by the
+        // green box the robot has not seen yet).
+        assert_eq!(
+            pushes(&r, "blue_box").first(),
+            Some(&false),
+            "tries the nearer blue box first: {}",
+            show(&r)
+        );
+        assert_eq!(
+            pushes(&r, "blue_box").len(),
+            1,
+            "never pushes blue again: {}",
+            show(&r)
+        );
+        assert!(
+            r.pruned_after_failure,
+            "prunes after the failure: {}",
+            show(&r)
+        );
+        assert_eq!(pushes(&r, "red_box").last(), Some(&true), "{}", show(&r));
+        assert!(climbs(&r, "red_box"), "{}", show(&r));
+    }
+}
+
+#[tokio::test]
+async fn s1_without_replanning_fails() {
+    for seed in [1, 2, 3] {
+        let r = run("S1", Method::WithoutReplan, seed).await;
+        assert!(!r.summary.success, "{}", show(&r));
+        assert_eq!(r.summary.replans, 0);
+    }
+}
+
+/// In the S2 layout of `assets/scenarios/s2.toml` the green box comes into view only after the first push,
+/// which already places a stair beside the platform: the advisor recognises the new object, and rightly
+/// keeps the shorter plan it has (see the report: the layout cannot show a switch).
+#[tokio::test]
+async fn s2_full_method_recognises_the_green_box_when_seen() {
+    for seed in [1, 2, 3] {
+        let r = run("S2", Method::Tree, seed).await;
+        assert!(r.summary.success, "{}", show(&r));
+        assert!(
+            r.cognitions
+                .contains(&arbornav_planner::Cognition::NewObject),
+            "{:?} {}",
+            r.cognitions,
+            show(&r)
+        );
+    }
+}
+
+#[tokio::test]
+#[ignore]
+async fn dev_table() {
+    for scenario in ["S1", "S2", "S3", "S4"] {
+        for method in Method::ALL {
+            let mut ok = 0;
+            let mut first = None;
+            let mut cost = 0.0;
+            let mut len = 0;
+            for seed in 0..10 {
+                let r = run(scenario, method, seed).await;
+                ok += r.summary.success as u32;
+                cost += r.summary.cost_usd;
+                len += r.summary.plan_length;
+                if seed == 0 {
+                    first = Some(show(&r));
+                }
+                if !r.summary.success && method == Method::Tree {
+                    println!("FAIL seed {seed}: {}", show(&r));
+                }
+            }
+            println!(
+                "{scenario} {method}: {ok}/10 len {:.1} cost {:.4}\n  {}",
+                len as f64 / 10.0,
+                cost / 10.0,
+                first.unwrap()
+            );
+        }
+    }
+}
