@@ -131,6 +131,24 @@ impl OfflineModel {
         SceneModel::from_observation(&scene.to_task(max_steps), &scene.to_observation())
     }
 
+    /// The belief, made more cautious by what failed from here: each walk or push that found no way
+    /// (unreachable, or a walk blocked) means free space is smaller than estimated, so the robot's clearance
+    /// grows by 5 cm (at most 15 cm).
+    fn cautious_belief(scene: &SceneFacts, max_steps: u32, failed: &[FailedFact]) -> SceneModel {
+        let mut task = scene.to_task(max_steps);
+        let n = failed
+            .iter()
+            .filter(|f| {
+                f.here
+                    && (f.why == FailureReason::Unreachable
+                        || (f.why == FailureReason::Blocked && f.p.skill() == SkillKind::WalkTo))
+            })
+            .count()
+            .min(3);
+        task.robot.width_m += 0.1 * n as f64;
+        SceneModel::from_observation(&task, &scene.to_observation())
+    }
+
     fn limits(&self, max_steps: u32) -> SearchLimits {
         SearchLimits {
             max_len: self.limits.max_len.min(max_steps as usize),
@@ -146,17 +164,8 @@ impl OfflineModel {
         max_steps: u32,
         failed: &[FailedFact],
     ) -> Vec<Plan> {
-        let banned: BTreeSet<String> = failed
-            .iter()
-            .filter(|f| f.here)
-            .map(|f| f.p.key())
-            .collect();
-        let allowed = |p: &Plan| {
-            !p.is_empty()
-                && p.primitives
-                    .first()
-                    .is_some_and(|f| !banned.contains(&f.key()))
-        };
+        let allowed =
+            |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !is_banned(f, failed));
         let found: Vec<Plan> = shortest_plans(belief, goal, &self.limits(max_steps))
             .plans
             .into_iter()
@@ -172,7 +181,7 @@ impl OfflineModel {
     }
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
-        let belief = Self::belief(&f.scene, f.max_steps);
+        let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
         let plans = self.plans(&belief, &f.scene.goal, f.max_steps, &f.failed);
         let chosen = pick(&plans, f.k as usize, rng);
         json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
@@ -262,7 +271,7 @@ impl OfflineModel {
     }
 
     fn edit(&self, f: &ArboristFacts, rng: &mut ChaCha8Rng) -> Value {
-        let belief = Self::belief(&f.scene, f.max_steps);
+        let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
         // Belief state after each node (ids grow with depth, so parents come first); None = infeasible.
         let mut states: BTreeMap<u32, Option<SceneModel>> = BTreeMap::new();
         let mut paths: BTreeMap<u32, Vec<String>> = BTreeMap::new();
@@ -284,7 +293,8 @@ impl OfflineModel {
                     states.insert(n.id.0, None);
                 }
                 Some(Some(mut m)) => {
-                    if m.apply(&n.p).is_ok() {
+                    let banned = n.parent == f.current && is_banned(&n.p, &f.failed);
+                    if !banned && m.apply(&n.p).is_ok() {
                         states.insert(n.id.0, Some(m));
                     } else {
                         prune.push(n.id.0);
@@ -309,6 +319,26 @@ impl OfflineModel {
             .collect();
         json!({"prune": prune, "add": add})
     }
+}
+
+/// Whether a primitive should not be tried from here: it already failed from here, or it pushes a box
+/// that could not be pushed from here (immovable, or its way blocked or unreachable).
+fn is_banned(p: &Primitive, failed: &[FailedFact]) -> bool {
+    failed.iter().filter(|f| f.here).any(|f| {
+        f.p.key() == p.key()
+            || match (&f.p, p) {
+                (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
+                    a == b
+                        && matches!(
+                            f.why,
+                            FailureReason::Immovable
+                                | FailureReason::Blocked
+                                | FailureReason::Unreachable
+                        )
+                }
+                _ => false,
+            }
+    })
 }
 
 fn join_ids(ids: &[ObjectId]) -> String {
@@ -370,20 +400,8 @@ fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
         }
         let n = belief.area.len().max(1) as f64;
         let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
-        let (lo, hi) = (belief.bounds.min, belief.bounds.max);
-        let mut points = Vec::new();
-        let mut y = lo.y + 0.5;
-        while y < hi.y {
-            let mut x = lo.x + 0.5;
-            while x < hi.x {
-                let p = Vec2::new(x, y);
-                if point_in_polygon(p, &belief.area) && p.distance(here) > 1.0 {
-                    points.push(p);
-                }
-                x += 1.0;
-            }
-            y += 1.0;
-        }
+        let mut points = grid_points(belief, 1.0);
+        points.retain(|p| p.distance(here) > 1.0);
         points.sort_by(|a, b| {
             a.distance(centroid)
                 .total_cmp(&b.distance(centroid))
@@ -429,6 +447,32 @@ fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
             }
         }
     }
+    if out.is_empty()
+        && belief.robot.standing_on.is_none()
+        && let Some(g) = belief.object(goal)
+    {
+        // Nothing beside the goal is reachable: get as close to it as the belief allows.
+        let target = g.center();
+        let mut points = grid_points(belief, 0.5);
+        points.retain(|p| p.distance(here) > 0.5);
+        // nearest to the goal first; bounded, this is a fallback
+        points.sort_by(|a, b| {
+            a.distance(target)
+                .total_cmp(&b.distance(target))
+                .then(a.x.total_cmp(&b.x))
+                .then(a.y.total_cmp(&b.y))
+        });
+        for p in points.into_iter().take(120) {
+            let w = Primitive::walk_to(Target::point(p.x, p.y));
+            if let Ok(e) = belief.check(&w) {
+                out.push(Plan {
+                    primitives: vec![w],
+                    cost_s: e.duration_s,
+                });
+                break;
+            }
+        }
+    }
     out.sort_by(|a, b| {
         a.len()
             .cmp(&b.len())
@@ -436,6 +480,25 @@ fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
             .then_with(|| a.key().cmp(&b.key()))
     });
     out
+}
+
+/// Points of a grid of `step_m` inside the area, row by row.
+fn grid_points(belief: &SceneModel, step_m: f64) -> Vec<Vec2> {
+    let (lo, hi) = (belief.bounds.min, belief.bounds.max);
+    let mut points = Vec::new();
+    let mut y = lo.y + step_m / 2.0;
+    while y < hi.y {
+        let mut x = lo.x + step_m / 2.0;
+        while x < hi.x {
+            let p = Vec2::new(x, y);
+            if point_in_polygon(p, &belief.area) {
+                points.push(p);
+            }
+            x += step_m;
+        }
+        y += step_m;
+    }
+    points
 }
 
 fn difficulty(skill: SkillKind) -> f64 {

@@ -33,15 +33,11 @@ async fn run(scenario: &str, method: Method, seed: u64) -> Run {
     for e in &sink.0 {
         match &e.event {
             EpisodeEvent::Advice(a) => cognitions.push(a.cognition),
-            EpisodeEvent::Executed {
-                primitive, outcome, ..
-            } => {
+            EpisodeEvent::Executed { primitive, outcome, .. } => {
                 executed.push((primitive.clone(), outcome.failure));
                 failed_seen |= !outcome.is_success();
             }
-            EpisodeEvent::Arborist(edit) if failed_seen && !edit.prune.is_empty() => {
-                pruned_after_failure = true
-            }
+            EpisodeEvent::Arborist(edit) if failed_seen && !edit.prune.is_empty() => pruned_after_failure = true,
             _ => {}
         }
     }
@@ -81,9 +77,9 @@ fn pushes(r: &Run, object: &str) -> Vec<bool> {
 }
 
 fn climbs(r: &Run, object: &str) -> bool {
-    r.executed.iter().any(|(p, f)| {
-        f.is_none() && matches!(p, Primitive::ClimbOnto { object: o } if o.as_str() == object)
-    })
+    r.executed
+        .iter()
+        .any(|(p, f)| f.is_none() && matches!(p, Primitive::ClimbOnto { object: o } if o.as_str() == object))
 }
 
 #[tokio::test]
@@ -115,17 +111,8 @@ async fn s1_full_method_recovers_from_the_immovable_blue_box_by_pruning_and_push
             "tries the nearer blue box first: {}",
             show(&r)
         );
-        assert_eq!(
-            pushes(&r, "blue_box").len(),
-            1,
-            "never pushes blue again: {}",
-            show(&r)
-        );
-        assert!(
-            r.pruned_after_failure,
-            "prunes after the failure: {}",
-            show(&r)
-        );
+        assert_eq!(pushes(&r, "blue_box").len(), 1, "never pushes blue again: {}", show(&r));
+        assert!(r.pruned_after_failure, "prunes after the failure: {}", show(&r));
         assert_eq!(pushes(&r, "red_box").last(), Some(&true), "{}", show(&r));
         assert!(climbs(&r, "red_box"), "{}", show(&r));
     }
@@ -149,8 +136,7 @@ async fn s2_full_method_recognises_the_green_box_when_seen() {
         let r = run("S2", Method::Tree, seed).await;
         assert!(r.summary.success, "{}", show(&r));
         assert!(
-            r.cognitions
-                .contains(&arbornav_planner::Cognition::NewObject),
+            r.cognitions.contains(&arbornav_planner::Cognition::NewObject),
             "{:?} {}",
             r.cognitions,
             show(&r)
