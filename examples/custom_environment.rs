@@ -3,8 +3,10 @@
 //! offline planning backend answers the planner's prompts.
 //!
 //! The world is a small loading dock: the robot must get onto a 0.40 m dock but can climb only 0.25 m. A
-//! heavy pallet (0.22 m) next to the dock cannot be moved; a light crate (0.20 m) stands farther away, out
-//! of sight behind a shelf at the start. The "controller" executes primitives with the rules of
+//! pallet (0.20 m) in the middle of the yard would make a fine step, but it is bolted down; a light crate
+//! (0.18 m) stands out of sight behind a shelf at the start. The planner's first guess pushes the pallet;
+//! the failure teaches it the pallet is immovable, the arborist prunes every branch that needs it, the robot
+//! goes to look, sees the crate, and uses it. The "controller" executes primitives with the rules of
 //! [`SceneModel`] (arbornav-core's perfect-controller rules); the "perception" reports what is within
 //! range and not hidden behind something taller. In a real stack, `execute` would call your skills and
 //! `observe` your perception.
@@ -44,8 +46,8 @@ impl Dock {
         let robot = RobotSpec::default();
         let objects = vec![
             ModelObject::new_platform("dock", Vec2::new(7.5, 3.0), Vec3::new(2.0, 3.0, 0.40)),
-            ModelObject::new_box("pallet", Vec2::new(6.1, 3.0), Vec3::new(0.8, 0.8, 0.22), false),
-            ModelObject::new_box("crate", Vec2::new(3.0, 0.9), Vec3::new(0.6, 0.6, 0.20), true),
+            ModelObject::new_box("pallet", Vec2::new(4.5, 3.0), Vec3::new(0.8, 0.8, 0.20), false),
+            ModelObject::new_box("crate", Vec2::new(3.0, 0.9), Vec3::new(0.6, 0.6, 0.18), true),
             ModelObject::new_wall("shelf", Rect::from_center(Vec2::new(2.0, 1.8), 1.6, 0.4), 1.8),
         ];
         let start = RobotState {
