@@ -39,6 +39,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// The model id the offline backend reports.
@@ -50,7 +51,13 @@ pub struct OfflineModel {
     token_model: String,
     limits: SearchLimits,
     count_schema_tokens: bool,
+    /// Search results by belief state (the search is a pure function of it), shared by clones: the same
+    /// belief recurs across roles of one step and across episodes of one scenario.
+    cache: Arc<Mutex<BTreeMap<String, Vec<Plan>>>>,
 }
+
+/// Most belief states whose search results are kept; the cache is emptied when it is full.
+const SEARCH_CACHE_ENTRIES: usize = 4096;
 
 impl Default for OfflineModel {
     fn default() -> Self {
@@ -67,10 +74,11 @@ impl OfflineModel {
             limits: SearchLimits {
                 max_len: 10,
                 max_plans: 8,
-                max_expansions: 3_000,
-                slack_len: 1,
+                max_expansions: 600,
+                slack_len: 0,
             },
             count_schema_tokens: true,
+            cache: Arc::default(),
         }
     }
 
@@ -146,7 +154,16 @@ impl OfflineModel {
             .count()
             .min(3);
         task.robot.width_m += 0.1 * n as f64;
-        SceneModel::from_observation(&task, &scene.to_observation())
+        let mut model = SceneModel::from_observation(&task, &scene.to_observation());
+        // A box that could not be pushed from here is not pushed again from here (see `is_banned`): the
+        // search must know, or its few best plans may all push it.
+        for o in &mut model.objects {
+            let probe = Primitive::push_to(o.id.clone(), Target::point(0.0, 0.0));
+            if is_banned(&probe, failed) {
+                o.movable = false;
+            }
+        }
+        model
     }
 
     fn limits(&self, max_steps: u32) -> SearchLimits {
@@ -154,6 +171,36 @@ impl OfflineModel {
             max_len: self.limits.max_len.min(max_steps as usize),
             ..self.limits.clone()
         }
+    }
+
+    /// `shortest_plans` on the belief, memoized.
+    fn search(&self, belief: &SceneModel, goal: &ObjectId, max_steps: u32) -> Vec<Plan> {
+        let limits = self.limits(max_steps);
+        let key = serde_json::to_string(&(belief, goal, &limits)).unwrap_or_default();
+        let lock = |c: &Mutex<BTreeMap<String, Vec<Plan>>>| {
+            // A poisoned cache only means another episode panicked mid-insert: the data is still plain.
+            c.lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .get(&key)
+                .cloned()
+        };
+        if !key.is_empty()
+            && let Some(hit) = lock(&self.cache)
+        {
+            return hit;
+        }
+        let plans = shortest_plans(belief, goal, &limits).plans;
+        if !key.is_empty() {
+            let mut c = self
+                .cache
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if c.len() >= SEARCH_CACHE_ENTRIES {
+                c.clear();
+            }
+            c.insert(key, plans.clone());
+        }
+        plans
     }
 
     /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
@@ -166,8 +213,8 @@ impl OfflineModel {
     ) -> Vec<Plan> {
         let allowed =
             |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !is_banned(f, failed));
-        let found: Vec<Plan> = shortest_plans(belief, goal, &self.limits(max_steps))
-            .plans
+        let found: Vec<Plan> = self
+            .search(belief, goal, max_steps)
             .into_iter()
             .filter(allowed)
             .collect();
@@ -431,19 +478,31 @@ fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
         })
     }));
     if out.is_empty() && belief.robot.standing_on.is_none() {
+        // One push (any candidate of the search), then a walk to one of the two goal sides nearest the
+        // robot after the push: at most two walk searches per push keeps this fallback cheap.
         for push in candidate_primitives(belief)
             .into_iter()
             .filter(|p| p.skill() == SkillKind::PushTo)
         {
             let mut m = belief.clone();
             let Ok(e) = m.apply(&push) else { continue };
-            for w in &walks {
-                if let Ok(e2) = m.check(w) {
-                    out.push(Plan {
-                        primitives: vec![push.clone(), w.clone()],
-                        cost_s: e.duration_s + e2.duration_s,
-                    });
-                }
+            let at = m.robot.position_m.xy();
+            let dist = |w: &Primitive| {
+                w.target()
+                    .and_then(|t| m.resolve_target(t, None).ok())
+                    .map_or(f64::INFINITY, |p| p.distance(at))
+            };
+            let mut sides: Vec<&Primitive> = walks.iter().collect();
+            sides.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
+            if let Some((w, e2)) = sides
+                .into_iter()
+                .take(2)
+                .find_map(|w| m.check(w).ok().map(|e2| (w, e2)))
+            {
+                out.push(Plan {
+                    primitives: vec![push.clone(), w.clone()],
+                    cost_s: e.duration_s + e2.duration_s,
+                });
             }
         }
     }
@@ -462,7 +521,7 @@ fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
                 .then(a.x.total_cmp(&b.x))
                 .then(a.y.total_cmp(&b.y))
         });
-        for p in points.into_iter().take(120) {
+        for p in points.into_iter().take(30) {
             let w = Primitive::walk_to(Target::point(p.x, p.y));
             if let Ok(e) = belief.check(&w) {
                 out.push(Plan {
