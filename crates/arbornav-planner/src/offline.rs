@@ -207,10 +207,11 @@ impl OfflineModel {
     fn plans(
         &self,
         belief: &SceneModel,
-        goal: &ObjectId,
+        scene: &SceneFacts,
         max_steps: u32,
         failed: &[FailedFact],
     ) -> Vec<Plan> {
+        let goal = &scene.goal;
         let allowed =
             |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !is_banned(f, failed));
         let found: Vec<Plan> = self
@@ -221,7 +222,22 @@ impl OfflineModel {
         if !found.is_empty() {
             return found;
         }
-        explore(belief, goal)
+        // Boxes whose estimates are uncertain, nearest first: looking at them from closer may reveal a stair.
+        let here = belief.robot.position_m.xy();
+        let mut uncertain: Vec<(f64, ObjectId)> = scene
+            .objects
+            .iter()
+            .filter(|o| {
+                o.kind == arbornav_core::ObjectKind::Box
+                    && o.sigma_m >= 0.02
+                    && !is_banned_object(&o.id, failed)
+            })
+            .map(|o| (Vec2::new(o.at_m[0], o.at_m[1]).distance(here), o.id.clone()))
+            .filter(|(d, _)| *d > 1.5)
+            .collect();
+        uncertain.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+        let uncertain: Vec<ObjectId> = uncertain.into_iter().map(|(_, id)| id).collect();
+        explore(belief, goal, &uncertain)
             .into_iter()
             .filter(|p| allowed(p) && p.len() <= max_steps as usize)
             .collect()
@@ -229,7 +245,7 @@ impl OfflineModel {
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
         let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
-        let plans = self.plans(&belief, &f.scene.goal, f.max_steps, &f.failed);
+        let plans = self.plans(&belief, &f.scene, f.max_steps, &f.failed);
         let chosen = pick(&plans, f.k as usize, rng);
         json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
     }
@@ -254,7 +270,7 @@ impl OfflineModel {
         if !f.new_objects.is_empty() {
             let names = join_ids(&f.new_objects);
             let best = self
-                .plans(&belief, &f.scene.goal, f.steps_left, &[])
+                .plans(&belief, &f.scene, f.steps_left, &[])
                 .into_iter()
                 .next();
             let uses_new = |p: &Plan| {
@@ -356,7 +372,7 @@ impl OfflineModel {
             .map(|(_, p)| p.join(" ; "))
             .collect();
         let plans: Vec<Plan> = self
-            .plans(&belief, &f.scene.goal, f.max_steps, &f.failed)
+            .plans(&belief, &f.scene, f.max_steps, &f.failed)
             .into_iter()
             .filter(|p| !existing.contains(&p.key()))
             .collect();
@@ -366,6 +382,14 @@ impl OfflineModel {
             .collect();
         json!({"prune": prune, "add": add})
     }
+}
+
+/// Whether pushes of `id` are banned from here (see [`is_banned`]).
+fn is_banned_object(id: &ObjectId, failed: &[FailedFact]) -> bool {
+    is_banned(
+        &Primitive::push_to(id.clone(), Target::point(0.0, 0.0)),
+        failed,
+    )
 }
 
 /// Whether a primitive should not be tried from here: it already failed from here, or it pushes a box
@@ -437,7 +461,7 @@ fn pick<'a>(plans: &'a [Plan], k: usize, rng: &mut ChaCha8Rng) -> Vec<&'a Plan> 
 /// Plans that do not reach the goal but move the robot to see more: walk beside the goal (a side it is not
 /// already at), or push one box out of the way first; when the goal has not been seen at all, walk towards
 /// the middle of the area. Sorted by (length, time, key).
-fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
+fn explore(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
     let moves_away = |e: &arbornav_core::Effect| e.robot.position_m.xy().distance(here) > 0.3;
     let mut out: Vec<Plan> = Vec::new();
@@ -466,6 +490,37 @@ fn explore(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
             }
         }
         return out;
+    }
+    // Already beside the goal and still no plan: go and look closer at an uncertain box instead of
+    // circling the goal.
+    let beside_goal = belief
+        .object(goal)
+        .is_some_and(|g| g.footprint.distance_to_point(here) <= belief.robot_spec.reach_m);
+    if beside_goal && belief.robot.standing_on.is_none() {
+        for id in uncertain {
+            let look: Vec<Plan> = Side::ALL
+                .iter()
+                .map(|s| Primitive::walk_to(Target::beside(id.clone(), *s)))
+                .filter_map(|w| {
+                    belief.check(&w).ok().map(|e| Plan {
+                        primitives: vec![w],
+                        cost_s: e.duration_s,
+                    })
+                })
+                .collect();
+            if !look.is_empty() {
+                out.extend(look);
+                break;
+            }
+        }
+        if !out.is_empty() {
+            out.sort_by(|a, b| {
+                a.cost_s
+                    .total_cmp(&b.cost_s)
+                    .then_with(|| a.key().cmp(&b.key()))
+            });
+            return out;
+        }
     }
     let walks: Vec<Primitive> = Side::ALL
         .iter()
