@@ -233,31 +233,3 @@ async fn profile_s4_offline_answers() {
         }
     }
 }
-
-#[tokio::test]
-#[ignore]
-async fn dev_s1_failures() {
-    let scenario = Scenario::builtin("S4").unwrap();
-    let mut env = PerfectEnv::new(&scenario, 1);
-    let planner = Planner::builder()
-        .method(Method::Tree)
-        .model(Arc::new(OfflineModel::new()))
-        .seed(1)
-        .build()
-        .unwrap();
-    let mut sink = VecSink::default();
-    planner.run_episode(&mut env, &mut sink).await.unwrap();
-    for e in &sink.0 {
-        if let EpisodeEvent::LlmCall(c) = &e.event {
-            println!(
-                "{}: {}\n => {}",
-                c.role,
-                c.request.messages[1].content,
-                c.response
-                    .as_ref()
-                    .map(|r| r.text.clone())
-                    .unwrap_or_default()
-            );
-        }
-    }
-}
