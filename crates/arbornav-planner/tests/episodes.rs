@@ -4,90 +4,133 @@
 
 mod common;
 
-use arbornav_planner::{EpisodeEvent, EpisodeSummary, Method, OfflineModel, Planner, VecSink};
+use arbornav_planner::{
+    Aggregator, EpisodeEvent, EpisodeSummary, Method, OfflineModel, Planner, PlannerBuilder,
+    PlannerError, ProposalMode, VecSink,
+};
 use std::sync::Arc;
 
-async fn run(method: Method, env: &mut common::ModelEnv, seed: u64) -> (EpisodeSummary, VecSink) {
-    let planner = Planner::builder()
+fn builder(method: Method, seed: u64) -> PlannerBuilder {
+    Planner::builder()
         .method(method)
         .model(Arc::new(OfflineModel::new()))
         .seed(seed)
-        .build()
-        .unwrap();
+}
+
+async fn run(planner: Planner, env: &mut common::ModelEnv) -> (EpisodeSummary, VecSink) {
     let mut sink = VecSink::default();
     let summary = planner.run_episode(env, &mut sink).await.unwrap();
     (summary, sink)
 }
 
-fn trace(env: &common::ModelEnv) -> String {
-    env.executed
-        .iter()
-        .map(|(p, f)| match f {
-            None => format!("{p}"),
-            Some(r) => format!("{p} [FAILED {r}]"),
-        })
-        .collect::<Vec<_>>()
-        .join("\n  ")
-}
-
 #[tokio::test]
-async fn dev_overview() {
-    for (name, make) in [
-        ("S1", common::s1 as fn() -> common::ModelEnv),
-        ("S2", common::s2),
-        ("S3", common::s3),
-    ] {
-        for method in Method::ALL {
+async fn the_tree_method_solves_the_small_scenes_with_both_aggregators() {
+    for aggregator in [Aggregator::Sum, Aggregator::Max] {
+        for make in [
+            common::s1 as fn() -> common::ModelEnv,
+            common::s2,
+            common::s3,
+        ] {
             let mut env = make();
-            let (s, sink) = run(method, &mut env, 1).await;
-            let calls = sink
+            let (s, sink) = run(
+                builder(Method::Tree, 1)
+                    .aggregator(aggregator)
+                    .build()
+                    .unwrap(),
+                &mut env,
+            )
+            .await;
+            assert!(s.success, "{} {aggregator:?}: {}", s.scenario, s.end_reason);
+            assert!(s.plan_length <= 10);
+            // the trace opens and closes the episode, and every executed primitive is in it
+            assert!(matches!(
+                sink.0.first().unwrap().event,
+                EpisodeEvent::Started { .. }
+            ));
+            assert!(matches!(
+                sink.0.last().unwrap().event,
+                EpisodeEvent::Finished(_)
+            ));
+            let executed = sink
                 .0
                 .iter()
-                .filter(|e| matches!(e.event, EpisodeEvent::LlmCall(_)))
+                .filter(|e| matches!(e.event, EpisodeEvent::Executed { .. }))
                 .count();
-            println!(
-                "{name} {method}: success={} len={} replans={} calls={calls} cost={:.4} end={}\n  {}",
-                s.success,
-                s.plan_length,
-                s.replans,
-                s.cost_usd,
-                s.end_reason,
-                trace(&env)
-            );
-            for (role, st) in &s.roles {
-                println!(
-                    "    {role}: {} calls, {} in, {} out, invalid {}",
-                    st.calls, st.prompt_tokens, st.completion_tokens, st.invalid_answers
-                );
-            }
+            assert_eq!(executed as u32, s.plan_length);
+            // simulated time never runs backwards
+            assert!(sink.0.windows(2).all(|w| w[0].time_s <= w[1].time_s));
         }
     }
 }
 
 #[tokio::test]
-async fn dev_prompt_sizes() {
+async fn parallel_proposals_ask_k_requests() {
     let mut env = common::s1();
-    let (_, sink) = run(Method::Tree, &mut env, 1).await;
-    let mut seen = std::collections::BTreeSet::new();
-    for e in &sink.0 {
-        if let EpisodeEvent::LlmCall(c) = &e.event {
-            if !seen.insert(c.role.clone()) {
-                continue;
-            }
-            let m = "gpt-4o-2024-05-13";
-            let sys = arbornav_llm::count_tokens(m, &c.request.messages[0].content);
-            let user = arbornav_llm::count_tokens(m, &c.request.messages[1].content);
-            let schema = arbornav_llm::count_tokens(
-                m,
-                &serde_json::to_string(&c.request.schema.as_ref().unwrap().schema).unwrap(),
-            );
-            let out = c.response.as_ref().unwrap().usage.completion_tokens;
-            println!(
-                "{}: system {sys} user {user} schema {schema} out {out}\n{}\n{}",
-                c.role,
-                c.request.messages[1].content,
-                c.response.as_ref().unwrap().text
-            );
+    let planner = builder(Method::Tree, 2)
+        .proposal_mode(ProposalMode::Parallel)
+        .k(3)
+        .build()
+        .unwrap();
+    let (s, sink) = run(planner, &mut env).await;
+    assert!(s.success, "{}", s.end_reason);
+    let first_proposals = sink
+        .0
+        .iter()
+        .take_while(|e| !matches!(e.event, EpisodeEvent::Executed { .. }))
+        .filter(|e| matches!(&e.event, EpisodeEvent::LlmCall(c) if c.role == "proposer"))
+        .count();
+    assert_eq!(first_proposals, 3);
+}
+
+#[tokio::test]
+async fn single_plan_methods_never_call_the_evaluator_and_without_replan_never_replans() {
+    for method in [
+        Method::WithoutReplan,
+        Method::StepBased,
+        Method::FailureBased,
+        Method::CognitionBased,
+    ] {
+        let mut env = common::s3();
+        let (s, _) = run(builder(method, 1).build().unwrap(), &mut env).await;
+        assert!(!s.roles.contains_key("evaluator"), "{method}");
+        assert!(!s.roles.contains_key("arborist"), "{method}");
+        if method == Method::WithoutReplan {
+            assert_eq!(s.replans, 0);
+            assert_eq!(s.roles["proposer"].calls, 1);
         }
     }
+}
+
+#[test]
+fn configuration_errors_name_the_field() {
+    let err = |b: PlannerBuilder| match b.build() {
+        Err(PlannerError::Config { field, .. }) => field,
+        other => panic!("expected a config error, got {other:?}"),
+    };
+    assert_eq!(err(Planner::builder()), "model");
+    assert_eq!(err(builder(Method::Tree, 0).k(0)), "k");
+    assert_eq!(err(builder(Method::Tree, 0).gamma(1.5)), "gamma");
+    assert_eq!(err(builder(Method::Tree, 0).gamma(f64::NAN)), "gamma");
+    assert_eq!(
+        err(builder(Method::Tree, 0).temperature(9.0)),
+        "temperature"
+    );
+    assert_eq!(err(builder(Method::Tree, 0).skills([])), "skills");
+    assert_eq!(
+        err(builder(Method::Tree, 0).pricing_model("no-such-model")),
+        "pricing_model"
+    );
+}
+
+#[tokio::test]
+async fn a_task_without_area_is_an_error_not_a_panic() {
+    let mut env = common::s1();
+    env.task.area.clear();
+    let mut sink = VecSink::default();
+    let r = builder(Method::Tree, 0)
+        .build()
+        .unwrap()
+        .run_episode(&mut env, &mut sink)
+        .await;
+    assert!(matches!(r, Err(PlannerError::Task { .. })), "{r:?}");
 }
