@@ -14,8 +14,9 @@
 //! Run with `cargo run --example custom_environment`.
 
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation, PerceivedObject, Primitive,
-    Rect, RobotSpec, RobotState, SceneModel, SkillOutcome, TaskSpec, Vec2, Vec3,
+    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
+    PerceivedObject, Primitive, Rect, RobotSpec, RobotState, SceneModel, SkillOutcome, TaskSpec,
+    Vec2, Vec3,
 };
 use arbornav_planner::{EpisodeEvent, EventSink, Method, OfflineModel, Planner, TimedEvent};
 use std::collections::{BTreeMap, BTreeSet};
@@ -46,9 +47,23 @@ impl Dock {
         let robot = RobotSpec::default();
         let objects = vec![
             ModelObject::new_platform("dock", Vec2::new(7.5, 3.0), Vec3::new(2.0, 3.0, 0.40)),
-            ModelObject::new_box("pallet", Vec2::new(4.5, 3.0), Vec3::new(0.8, 0.8, 0.20), false),
-            ModelObject::new_box("crate", Vec2::new(3.0, 0.9), Vec3::new(0.6, 0.6, 0.18), true),
-            ModelObject::new_wall("shelf", Rect::from_center(Vec2::new(2.0, 1.8), 1.6, 0.4), 1.8),
+            ModelObject::new_box(
+                "pallet",
+                Vec2::new(4.5, 3.0),
+                Vec3::new(0.8, 0.8, 0.20),
+                false,
+            ),
+            ModelObject::new_box(
+                "crate",
+                Vec2::new(3.0, 0.9),
+                Vec3::new(0.6, 0.6, 0.18),
+                true,
+            ),
+            ModelObject::new_wall(
+                "shelf",
+                Rect::from_center(Vec2::new(2.0, 1.8), 1.6, 0.4),
+                1.8,
+            ),
         ];
         let start = RobotState {
             position_m: Vec3::new(1.0, 4.5, 0.0),
@@ -58,7 +73,9 @@ impl Dock {
         let truth = SceneModel::new(area.clone(), bounds, robot.clone(), start, objects);
         let task = TaskSpec {
             name: "dock".into(),
-            instruction: "Get on top of the loading dock. It is 0.40 m high; you can climb at most 0.25 m.".into(),
+            instruction:
+                "Get on top of the loading dock. It is 0.40 m high; you can climb at most 0.25 m."
+                    .into(),
             goal_object: "dock".into(),
             bounds,
             area,
@@ -130,7 +147,11 @@ impl Environment for Dock {
                 size_m: Vec3::new(o.footprint.size().x, o.footprint.size().y, o.height_m),
                 position_m: Vec3::new(o.center().x, o.center().y, o.base_z_m),
                 size_sigma_m: 0.0,
-                movable: self.learned.get(&o.id).copied().unwrap_or(Movability::Unknown),
+                movable: self
+                    .learned
+                    .get(&o.id)
+                    .copied()
+                    .unwrap_or(Movability::Unknown),
                 visible: visible.contains(&o.id),
                 last_seen_step: self.step,
             })
@@ -147,8 +168,16 @@ impl Environment for Dock {
 
     fn execute(&mut self, primitive: &Primitive) -> SkillOutcome {
         self.step += 1;
-        if let Some(id) = primitive.objects().into_iter().find(|id| !self.seen.contains(*id)) {
-            return SkillOutcome::failed(FailureReason::UnknownObject, format!("{id} has not been seen"), 0.0);
+        if let Some(id) = primitive
+            .objects()
+            .into_iter()
+            .find(|id| !self.seen.contains(*id))
+        {
+            return SkillOutcome::failed(
+                FailureReason::UnknownObject,
+                format!("{id} has not been seen"),
+                0.0,
+            );
         }
         let outcome = match self.truth.apply(primitive) {
             Ok(effect) => SkillOutcome::succeeded(effect.detail, effect.duration_s),
@@ -157,7 +186,9 @@ impl Environment for Dock {
         if let Primitive::PushTo { object, .. } = primitive {
             match outcome.failure {
                 None => drop(self.learned.insert(object.clone(), Movability::Movable)),
-                Some(FailureReason::Immovable) => drop(self.learned.insert(object.clone(), Movability::Immovable)),
+                Some(FailureReason::Immovable) => {
+                    drop(self.learned.insert(object.clone(), Movability::Immovable))
+                }
                 Some(_) => {}
             }
         }
@@ -178,7 +209,11 @@ impl EventSink for Narrator {
         let t = e.time_s;
         match &e.event {
             EpisodeEvent::Observed { observation, .. } if !observation.new_objects.is_empty() => {
-                let names: Vec<&str> = observation.new_objects.iter().map(ObjectId::as_str).collect();
+                let names: Vec<&str> = observation
+                    .new_objects
+                    .iter()
+                    .map(ObjectId::as_str)
+                    .collect();
                 println!("[{t:6.1} s] sees {}", names.join(", "));
             }
             EpisodeEvent::Tree(tree) if tree.reason != "proposed" => {
@@ -205,7 +240,10 @@ impl EventSink for Narrator {
                 ),
             },
             EpisodeEvent::Advice(a) if a.replan => {
-                println!("[{t:6.1} s] advisor: {:?}, replan: {}", a.cognition, a.suggestion)
+                println!(
+                    "[{t:6.1} s] advisor: {:?}, replan: {}",
+                    a.cognition, a.suggestion
+                )
             }
             EpisodeEvent::Arborist(edit) => {
                 println!(
@@ -232,7 +270,11 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     let summary = planner.run_episode(&mut dock, &mut Narrator).await?;
     println!(
         "\n{}: {} after {} primitives, {} replan(s), {} LLM calls, ${:.4} at GPT-4o prices",
-        if summary.success { "SUCCESS" } else { "FAILURE" },
+        if summary.success {
+            "SUCCESS"
+        } else {
+            "FAILURE"
+        },
         summary.end_reason,
         summary.plan_length,
         summary.replans,

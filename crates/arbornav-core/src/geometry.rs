@@ -131,7 +131,10 @@ impl Rect {
     /// The rectangle of a footprint of `size` (x, y extents) centred at `center`.
     pub fn from_center(center: Vec2, size_x: f64, size_y: f64) -> Self {
         let h = Vec2::new(size_x / 2.0, size_y / 2.0);
-        Self { min: center - h, max: center + h }
+        Self {
+            min: center - h,
+            max: center + h,
+        }
     }
     pub fn center(&self) -> Vec2 {
         (self.min + self.max) * 0.5
@@ -144,7 +147,10 @@ impl Rect {
     }
     /// Grows (or, negative, shrinks) the rectangle by `margin` on every side.
     pub fn inflate(&self, margin: f64) -> Rect {
-        Rect { min: self.min - Vec2::new(margin, margin), max: self.max + Vec2::new(margin, margin) }
+        Rect {
+            min: self.min - Vec2::new(margin, margin),
+            max: self.max + Vec2::new(margin, margin),
+        }
     }
     /// Whether the interiors overlap by more than `tolerance` along both axes.
     pub fn overlaps(&self, o: &Rect, tolerance: f64) -> bool {
@@ -194,14 +200,20 @@ pub fn point_in_polygon(p: Vec2, poly: &[Vec2]) -> bool {
 pub fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     let ab = b - a;
     let len2 = ab.dot(ab);
-    let t = if len2 <= 0.0 { 0.0 } else { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) };
+    let t = if len2 <= 0.0 {
+        0.0
+    } else {
+        ((p - a).dot(ab) / len2).clamp(0.0, 1.0)
+    };
     p.distance(a + ab * t)
 }
 
 /// Distance from `p` to the boundary of the polygon `poly`.
 pub fn distance_to_polygon_boundary(p: Vec2, poly: &[Vec2]) -> f64 {
     let n = poly.len();
-    (0..n).map(|i| distance_to_segment(p, poly[i], poly[(i + 1) % n])).fold(f64::INFINITY, f64::min)
+    (0..n)
+        .map(|i| distance_to_segment(p, poly[i], poly[(i + 1) % n]))
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[cfg(test)]
@@ -210,7 +222,12 @@ mod tests {
 
     #[test]
     fn polygon_membership() {
-        let sq = [Vec2::new(0.0, 0.0), Vec2::new(2.0, 0.0), Vec2::new(2.0, 2.0), Vec2::new(0.0, 2.0)];
+        let sq = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(2.0, 0.0),
+            Vec2::new(2.0, 2.0),
+            Vec2::new(0.0, 2.0),
+        ];
         assert!(point_in_polygon(Vec2::new(1.0, 1.0), &sq));
         assert!(point_in_polygon(Vec2::new(0.0, 1.0), &sq));
         assert!(!point_in_polygon(Vec2::new(3.0, 1.0), &sq));

@@ -28,7 +28,9 @@ impl ObjectKind {
 /// What the robot knows about whether an object can be pushed.
 ///
 /// Boxes start `Unknown`: the paper's robot learns movability only by trying to push.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Movability {
     #[default]

@@ -74,10 +74,18 @@ pub struct SkillOutcome {
 
 impl SkillOutcome {
     pub fn succeeded(detail: impl Into<String>, duration_s: f64) -> Self {
-        Self { failure: None, detail: detail.into(), duration_s }
+        Self {
+            failure: None,
+            detail: detail.into(),
+            duration_s,
+        }
     }
     pub fn failed(reason: FailureReason, detail: impl Into<String>, duration_s: f64) -> Self {
-        Self { failure: Some(reason), detail: detail.into(), duration_s }
+        Self {
+            failure: Some(reason),
+            detail: detail.into(),
+            duration_s,
+        }
     }
     pub fn is_success(&self) -> bool {
         self.failure.is_none()

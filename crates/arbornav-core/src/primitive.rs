@@ -24,7 +24,10 @@ impl Target {
         Target::Point { x, y }
     }
     pub fn beside(object: impl Into<ObjectId>, side: Side) -> Self {
-        Target::Beside { object: object.into(), side }
+        Target::Beside {
+            object: object.into(),
+            side,
+        }
     }
     /// The object this target refers to, if any.
     pub fn object(&self) -> Option<&ObjectId> {
@@ -85,10 +88,15 @@ impl Primitive {
         Primitive::WalkTo { target }
     }
     pub fn push_to(object: impl Into<ObjectId>, target: Target) -> Self {
-        Primitive::PushTo { object: object.into(), target }
+        Primitive::PushTo {
+            object: object.into(),
+            target,
+        }
     }
     pub fn climb_onto(object: impl Into<ObjectId>) -> Self {
-        Primitive::ClimbOnto { object: object.into() }
+        Primitive::ClimbOnto {
+            object: object.into(),
+        }
     }
 
     pub fn skill(&self) -> SkillKind {
@@ -132,16 +140,24 @@ impl Primitive {
         }
         fn norm_target(t: &Target) -> Target {
             match t {
-                Target::Point { x, y } => Target::Point { x: snap(*x), y: snap(*y) },
+                Target::Point { x, y } => Target::Point {
+                    x: snap(*x),
+                    y: snap(*y),
+                },
                 other => other.clone(),
             }
         }
         match self {
-            Primitive::WalkTo { target } => Primitive::WalkTo { target: norm_target(target) },
-            Primitive::PushTo { object, target } => {
-                Primitive::PushTo { object: object.clone(), target: norm_target(target) }
-            }
-            Primitive::ClimbOnto { object } => Primitive::ClimbOnto { object: object.clone() },
+            Primitive::WalkTo { target } => Primitive::WalkTo {
+                target: norm_target(target),
+            },
+            Primitive::PushTo { object, target } => Primitive::PushTo {
+                object: object.clone(),
+                target: norm_target(target),
+            },
+            Primitive::ClimbOnto { object } => Primitive::ClimbOnto {
+                object: object.clone(),
+            },
         }
     }
 
@@ -152,7 +168,11 @@ impl Primitive {
 
     /// Checks the parameters against what is known: every referenced object must be known, metric targets
     /// finite and inside the feasible area. `known` answers whether an object id is known.
-    pub fn validate(&self, known: impl Fn(&ObjectId) -> bool, area: &[Vec2]) -> Result<(), PrimitiveError> {
+    pub fn validate(
+        &self,
+        known: impl Fn(&ObjectId) -> bool,
+        area: &[Vec2],
+    ) -> Result<(), PrimitiveError> {
         for id in self.objects() {
             if !known(id) {
                 return Err(PrimitiveError::UnknownObject(id.clone()));
@@ -217,15 +237,26 @@ mod tests {
         );
         let back: Primitive = serde_json::from_str(&s).unwrap();
         assert_eq!(back, p);
-        let w: Primitive = serde_json::from_str(r#"{"skill":"walk_to","target":{"type":"point","x":1,"y":2}}"#).unwrap();
+        let w: Primitive =
+            serde_json::from_str(r#"{"skill":"walk_to","target":{"type":"point","x":1,"y":2}}"#)
+                .unwrap();
         assert_eq!(w, Primitive::walk_to(Target::point(1.0, 2.0)));
     }
 
     #[test]
     fn validation_rejects_unknown_objects_and_bad_targets() {
-        let area = [Vec2::new(0.0, 0.0), Vec2::new(5.0, 0.0), Vec2::new(5.0, 5.0), Vec2::new(0.0, 5.0)];
+        let area = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(5.0, 0.0),
+            Vec2::new(5.0, 5.0),
+            Vec2::new(0.0, 5.0),
+        ];
         let known = |id: &ObjectId| id.as_str() == "platform";
-        assert!(Primitive::climb_onto("platform").validate(known, &area).is_ok());
+        assert!(
+            Primitive::climb_onto("platform")
+                .validate(known, &area)
+                .is_ok()
+        );
         assert_eq!(
             Primitive::climb_onto("ghost").validate(known, &area),
             Err(PrimitiveError::UnknownObject("ghost".into()))

@@ -603,3 +603,45 @@ mod tests {
         assert!(json_schema("/nowhere").is_none());
     }
 }
+
+/// How many messages the recorder writes on each topic for a trace: the rules of `docs/recording.md` as
+/// code, so that an independent reader's counts can be checked against the episode's trace.
+pub fn expected_message_counts(
+    trace: &[arbornav_planner::TimedEvent],
+) -> std::collections::BTreeMap<String, u64> {
+    let mut c: std::collections::BTreeMap<String, u64> = std::collections::BTreeMap::new();
+    let mut add = |topic: &str| *c.entry(topic.to_string()).or_insert(0) += 1;
+    for e in trace {
+        match &e.event {
+            arbornav_planner::EpisodeEvent::Started { .. } => {
+                add("/task");
+                add("/scene");
+            }
+            arbornav_planner::EpisodeEvent::Observed { .. } => {
+                for t in ["/beliefs/json", "/beliefs", "/scene", "/tf", "/robot/pose"] {
+                    add(t);
+                }
+            }
+            arbornav_planner::EpisodeEvent::LlmCall(_) => add("/llm"),
+            arbornav_planner::EpisodeEvent::Tree(_) => add("/tree"),
+            arbornav_planner::EpisodeEvent::Advice(_) => add("/advisor"),
+            arbornav_planner::EpisodeEvent::Arborist(_) => add("/arborist"),
+            arbornav_planner::EpisodeEvent::Replanned { .. } => add("/replans"),
+            arbornav_planner::EpisodeEvent::Executed { world, .. } => {
+                add("/primitives");
+                if world.is_some() {
+                    for t in ["/scene", "/tf", "/robot/pose"] {
+                        add(t);
+                    }
+                }
+            }
+            arbornav_planner::EpisodeEvent::Log { .. } => add("/log/json"),
+            arbornav_planner::EpisodeEvent::Finished(_) => add("/summary"),
+        }
+        // Every event but the tree gives one /log line (the planner's own or a timeline line).
+        if !matches!(e.event, arbornav_planner::EpisodeEvent::Tree(_)) {
+            add("/log");
+        }
+    }
+    c
+}

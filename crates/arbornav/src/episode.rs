@@ -100,9 +100,11 @@ pub async fn run_episode(
 /// The metadata of a recording of an episode of `scenario` run by `planner`.
 pub fn recording_meta(scenario: &Scenario, planner: &Planner, info: &BackendInfo) -> RecordingMeta {
     let config = planner.config();
+    // Built-in scenarios have an origin like `builtin:S1`, which is no file name.
     let file_name = Path::new(&scenario.origin)
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
+        .filter(|f| f.ends_with(".toml"))
         .unwrap_or_else(|| format!("{}.toml", scenario.name));
     let meta = RecordingMeta::new(scenario.name.clone(), config.method, config.seed, info)
         .with_scenario_file(file_name, scenario.source_text())

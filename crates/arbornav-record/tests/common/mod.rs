@@ -529,41 +529,6 @@ pub fn trace() -> Vec<TimedEvent> {
     ev
 }
 
-/// The messages per topic a recording of `trace` must hold, by the rules of docs/recording.md.
 pub fn expected_counts(trace: &[TimedEvent]) -> BTreeMap<String, u64> {
-    let mut c: BTreeMap<String, u64> = BTreeMap::new();
-    let mut add = |topic: &str| *c.entry(topic.to_string()).or_insert(0) += 1;
-    for e in trace {
-        match &e.event {
-            EpisodeEvent::Started { .. } => {
-                add("/task");
-                add("/scene");
-            }
-            EpisodeEvent::Observed { .. } => {
-                for t in ["/beliefs/json", "/beliefs", "/scene", "/tf", "/robot/pose"] {
-                    add(t);
-                }
-            }
-            EpisodeEvent::LlmCall(_) => add("/llm"),
-            EpisodeEvent::Tree(_) => add("/tree"),
-            EpisodeEvent::Advice(_) => add("/advisor"),
-            EpisodeEvent::Arborist(_) => add("/arborist"),
-            EpisodeEvent::Replanned { .. } => add("/replans"),
-            EpisodeEvent::Executed { world, .. } => {
-                add("/primitives");
-                if world.is_some() {
-                    for t in ["/scene", "/tf", "/robot/pose"] {
-                        add(t);
-                    }
-                }
-            }
-            EpisodeEvent::Log { .. } => add("/log/json"),
-            EpisodeEvent::Finished(_) => add("/summary"),
-        }
-        // Every event but the tree gives one /log line (the planner's own or a timeline line).
-        if !matches!(e.event, EpisodeEvent::Tree(_)) {
-            add("/log");
-        }
-    }
-    c
+    arbornav_record::expected_message_counts(trace)
 }
