@@ -23,8 +23,9 @@ pub const CLIMB_DURATION_S: f64 = 3.0;
 pub const PUSH_ATTEMPT_S: f64 = 2.0;
 /// Two heights closer than this are the same level, metres.
 const LEVEL_TOL_M: f64 = 0.02;
-/// Apparent overlaps between a pushed box and a neighbour below this are perception noise, metres.
-pub const NOISE_OVERLAP_M: f64 = 0.05;
+/// Apparent overlaps between a pushed box and a neighbour below this are perception noise, metres (about
+/// three standard deviations of the difference of two position estimates at sensing range).
+pub const NOISE_OVERLAP_M: f64 = 0.15;
 /// A push shorter than this is no push, metres.
 const MIN_PUSH_M: f64 = 1e-3;
 

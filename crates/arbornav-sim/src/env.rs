@@ -9,8 +9,9 @@ use crate::perception::Perception;
 use crate::scenario::Scenario;
 use crate::world::World;
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectKind, Observation, Primitive,
-    SceneModel, SearchLimits, SearchResult, SkillOutcome, TaskSpec, WorldSnapshot, shortest_plans,
+    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
+    Primitive, SceneModel, SearchLimits, SearchResult, SkillOutcome, TaskSpec, WorldSnapshot,
+    shortest_plans,
 };
 
 /// The perfect-controller environment: ground truth in a Rapier [`World`], egocentric [`Perception`], and
@@ -93,6 +94,20 @@ impl PerfectEnv {
                 }
                 self.time_s += infeasible.duration_s;
                 let detail = self.hide_unseen(&infeasible.detail);
+                // What stopped the robot, it has now met: it is in memory from the next observation on.
+                let met: Vec<ObjectId> = self
+                    .world
+                    .objects()
+                    .map(|o| o.id.clone())
+                    .filter(|id| !self.perception.knows(id))
+                    .filter(|id| {
+                        replace_word(&infeasible.detail, id.as_str(), "") != infeasible.detail
+                    })
+                    .collect();
+                for id in met {
+                    self.perception
+                        .encounter(&id, &self.world, self.executed.saturating_add(1));
+                }
                 SkillOutcome::failed(infeasible.reason, detail, infeasible.duration_s)
             }
             Ok(effect) => {

@@ -51,6 +51,8 @@ pub struct Perception {
     last_reported: BTreeMap<ObjectId, PerceivedObject>,
     /// Objects whose movability was learned since the last observation.
     learned: BTreeSet<ObjectId>,
+    /// Objects first met by running into them (see [`Perception::encounter`]), to report as new.
+    encountered: BTreeSet<ObjectId>,
 }
 
 impl Perception {
@@ -63,6 +65,7 @@ impl Perception {
             memory: BTreeMap::new(),
             last_reported: BTreeMap::new(),
             learned: BTreeSet::new(),
+            encountered: BTreeSet::new(),
         }
     }
 
@@ -248,6 +251,12 @@ impl Perception {
             }
         }
         self.learned.clear();
+        for id in std::mem::take(&mut self.encountered) {
+            if !new_objects.contains(&id) {
+                new_objects.push(id);
+            }
+        }
+        new_objects.sort();
         self.last_reported = self
             .memory
             .iter()
@@ -263,6 +272,44 @@ impl Perception {
             new_objects,
             revised_objects: revised,
         }
+    }
+
+    /// Remembers an object the robot ran into while trying a skill (the unseen obstacle that blocked a walk
+    /// or a push): a robot sees what stops it, even where its view from the start pose was occluded. The
+    /// estimate is made from the robot's current distance, with the usual seeded error; the object is
+    /// reported as new in the next observation. Nothing happens for an object already in memory.
+    pub fn encounter(&mut self, id: &ObjectId, world: &World, step: u32) {
+        if self.memory.contains_key(id) {
+            return;
+        }
+        let Some(o) = world.object(id) else {
+            return;
+        };
+        let distance_m = o.footprint().distance_to_point(self.sensor_m(world).xy());
+        let (size_m, position_m, sigma) = self.estimate(o, distance_m, step);
+        let object = PerceivedObject {
+            id: o.id.clone(),
+            kind: o.kind,
+            colour: o.colour.clone(),
+            size_m,
+            position_m: Vec3::new(position_m.x, position_m.y, 0.0),
+            size_sigma_m: sigma,
+            movable: if o.kind == ObjectKind::Box {
+                Movability::Unknown
+            } else {
+                Movability::Immovable
+            },
+            visible: false,
+            last_seen_step: step,
+        };
+        self.memory.insert(
+            id.clone(),
+            Memory {
+                object,
+                pose_version: o.pose_version,
+            },
+        );
+        self.encountered.insert(id.clone());
     }
 
     /// Records what a push taught: the box is (im)movable.
