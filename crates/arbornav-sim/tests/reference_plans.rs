@@ -74,9 +74,9 @@ fn s3_is_four_primitives_through_the_tall_boxes() {
 }
 
 #[test]
-fn s4_is_five_primitives() {
+fn s4_is_four_primitives_through_the_immovable_box() {
     let (len, r) = optimal_length("S4");
-    assert_eq!(len, 5);
+    assert_eq!(len, 4);
     assert!(
         r.plans
             .iter()

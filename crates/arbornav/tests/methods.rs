@@ -104,11 +104,11 @@ async fn every_method_runs_on_every_scenario() {
     }
 }
 
-/// The full method over 10 seeds per scenario (perception noise differs by seed). Measured with the offline
-/// backend: S1 10/10, S2 10/10, S3 9/10, S4 8/10; the bounds leave one episode of margin.
+/// The full method over 10 seeds per scenario (perception noise differs by seed) succeeds every time with
+/// the offline backend, as the benchmark's Done-when asks (10/10 on S1–S4).
 #[tokio::test]
 async fn the_full_method_succeeds_on_every_scenario() {
-    for (scenario, at_least) in [("S1", 9), ("S2", 9), ("S3", 8), ("S4", 7)] {
+    for (scenario, at_least) in [("S1", 10), ("S2", 10), ("S3", 10), ("S4", 10)] {
         let mut ok = 0;
         for seed in 0..10 {
             ok += u32::from(run(scenario, Method::Tree, seed).await.summary.success);
