@@ -174,6 +174,32 @@ impl Perception {
         (Vec3::new(sx, sy, sz), Vec2::new(px, py), s_sigma)
     }
 
+    /// What the robot believes about `o` after seeing it from `distance_m` in observation `step`.
+    fn perceived(
+        &self,
+        o: &TruthObject,
+        distance_m: f64,
+        step: u32,
+        visible: bool,
+    ) -> PerceivedObject {
+        let (size_m, position_m, sigma) = self.estimate(o, distance_m, step);
+        PerceivedObject {
+            id: o.id.clone(),
+            kind: o.kind,
+            colour: o.colour.clone(),
+            size_m,
+            position_m: Vec3::new(position_m.x, position_m.y, 0.0),
+            size_sigma_m: sigma,
+            movable: if o.kind == ObjectKind::Box {
+                Movability::Unknown
+            } else {
+                Movability::Immovable
+            },
+            visible,
+            last_seen_step: step,
+        }
+    }
+
     /// Perceives from the current pose: updates the memory and returns the observation for `step`.
     pub fn observe(&mut self, world: &World, step: u32, time_s: f64) -> Observation {
         let sightings = self.visible(world);
@@ -183,22 +209,8 @@ impl Perception {
             let Some(o) = world.object(&s.id) else {
                 continue;
             };
-            let (size_m, position_m, sigma) = self.estimate(o, s.distance_m, step);
-            let fresh = PerceivedObject {
-                id: o.id.clone(),
-                kind: o.kind,
-                colour: o.colour.clone(),
-                size_m,
-                position_m: Vec3::new(position_m.x, position_m.y, 0.0),
-                size_sigma_m: sigma,
-                movable: if o.kind == ObjectKind::Box {
-                    Movability::Unknown
-                } else {
-                    Movability::Immovable
-                },
-                visible: true,
-                last_seen_step: step,
-            };
+            let fresh = self.perceived(o, s.distance_m, step, true);
+            let sigma = fresh.size_sigma_m;
             match self.memory.get_mut(&s.id) {
                 None => {
                     new_objects.push(s.id.clone());
@@ -286,22 +298,7 @@ impl Perception {
             return;
         };
         let distance_m = o.footprint().distance_to_point(self.sensor_m(world).xy());
-        let (size_m, position_m, sigma) = self.estimate(o, distance_m, step);
-        let object = PerceivedObject {
-            id: o.id.clone(),
-            kind: o.kind,
-            colour: o.colour.clone(),
-            size_m,
-            position_m: Vec3::new(position_m.x, position_m.y, 0.0),
-            size_sigma_m: sigma,
-            movable: if o.kind == ObjectKind::Box {
-                Movability::Unknown
-            } else {
-                Movability::Immovable
-            },
-            visible: false,
-            last_seen_step: step,
-        };
+        let object = self.perceived(o, distance_m, step, false);
         self.memory.insert(
             id.clone(),
             Memory {

@@ -239,3 +239,64 @@ position_m = [0.0, 49.75]
     assert!(!out.is_success());
     assert!(!s.describe().is_empty());
 }
+
+/// A robot that is stopped by an obstacle it had not seen has met it: the obstacle is named to the planner
+/// only as "an unseen obstacle", and is in memory (reported as new) from the next observation on.
+#[test]
+fn the_unseen_obstacle_that_blocks_a_walk_is_met() {
+    // A 1 m screen hides a green box that stands where the robot wants to go: beside the platform's west side.
+    let s = Scenario::from_toml_str(
+        r#"
+name = "hidden"
+instruction = "Climb onto the platform."
+[bounds]
+min = [0.0, 0.0]
+max = [10.0, 6.0]
+[goal]
+object = "platform"
+[robot]
+start = { x = 1.0, y = 3.0, yaw_deg = 0.0 }
+sensing_range_m = 10.0
+[[objects]]
+id = "screen"
+kind = "wall"
+colour = "grey"
+size_m = [0.3, 1.0, 1.0]
+position_m = [4.5, 3.0]
+[[objects]]
+id = "green_box"
+kind = "box"
+colour = "green"
+size_m = [0.6, 0.6, 0.20]
+position_m = [6.68, 3.0]
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [2.0, 2.0, 0.40]
+position_m = [8.0, 3.0]
+"#,
+        "hidden.toml",
+    )
+    .unwrap();
+    let mut env = PerfectEnv::new(&s, 2);
+    let first = env.observe();
+    assert!(
+        first.object(&id("green_box")).is_none(),
+        "green starts hidden"
+    );
+    assert!(
+        first.object(&id("platform")).is_some(),
+        "the platform is seen over the screen"
+    );
+    let walk = env.execute(&Primitive::walk_to(Target::beside("platform", Side::West)));
+    assert_eq!(walk.failure, Some(FailureReason::Blocked), "{walk:?}");
+    assert!(
+        walk.detail.contains("an unseen obstacle") && !walk.detail.contains("green_box"),
+        "{}",
+        walk.detail
+    );
+    let next = env.observe();
+    assert_eq!(next.new_objects, vec![id("green_box")]);
+    assert!(next.object(&id("green_box")).is_some_and(|g| !g.visible));
+}
