@@ -184,12 +184,13 @@ impl Environment for Dock {
             Err(why) => SkillOutcome::failed(why.reason, why.detail, why.duration_s),
         };
         if let Primitive::PushTo { object, .. } = primitive {
-            match outcome.failure {
-                None => drop(self.learned.insert(object.clone(), Movability::Movable)),
-                Some(FailureReason::Immovable) => {
-                    drop(self.learned.insert(object.clone(), Movability::Immovable))
-                }
-                Some(_) => {}
+            let learned = match outcome.failure {
+                None => Some(Movability::Movable),
+                Some(FailureReason::Immovable) => Some(Movability::Immovable),
+                Some(_) => None,
+            };
+            if let Some(m) = learned {
+                self.learned.insert(object.clone(), m);
             }
         }
         self.time_s += outcome.duration_s;

@@ -578,32 +578,6 @@ fn summary() -> Body {
     )
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_json_topic_has_a_schema_naming_time_s_required() {
-        for t in TOPICS {
-            let schema = json_schema(t.topic);
-            assert_eq!(schema.is_some(), t.encoding == "json", "{}", t.topic);
-            if let Some(s) = schema {
-                assert_eq!(s["title"], t.schema_name);
-                let required = s["required"].as_array().unwrap();
-                assert_eq!(required[0], "time_s");
-                for key in required {
-                    assert!(
-                        s["properties"].get(key.as_str().unwrap()).is_some(),
-                        "{} {key}",
-                        t.topic
-                    );
-                }
-            }
-        }
-        assert!(json_schema("/nowhere").is_none());
-    }
-}
-
 /// How many messages the recorder writes on each topic for a trace: the rules of `docs/recording.md` as
 /// code, so that an independent reader's counts can be checked against the episode's trace.
 pub fn expected_message_counts(
@@ -644,4 +618,30 @@ pub fn expected_message_counts(
         }
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_json_topic_has_a_schema_naming_time_s_required() {
+        for t in TOPICS {
+            let schema = json_schema(t.topic);
+            assert_eq!(schema.is_some(), t.encoding == "json", "{}", t.topic);
+            if let Some(s) = schema {
+                assert_eq!(s["title"], t.schema_name);
+                let required = s["required"].as_array().unwrap();
+                assert_eq!(required[0], "time_s");
+                for key in required {
+                    assert!(
+                        s["properties"].get(key.as_str().unwrap()).is_some(),
+                        "{} {key}",
+                        t.topic
+                    );
+                }
+            }
+        }
+        assert!(json_schema("/nowhere").is_none());
+    }
 }

@@ -208,14 +208,13 @@ fn planner_options(args: &PlannerArgs, model: &ModelArgs) -> Result<PlannerOptio
     };
     if let Some(m) = &args.price_as {
         opts.pricing_model = m.clone();
-    } else if model.backend == backend::BackendKind::Openai {
-        if let Some(m) = model
+    } else if model.backend == backend::BackendKind::Openai
+        && let Some(m) = model
             .model
             .clone()
             .or_else(|| std::env::var("ARBORNAV_MODEL").ok())
-        {
-            opts.pricing_model = m;
-        }
+    {
+        opts.pricing_model = m;
     }
     if opts.pricing.price(&opts.pricing_model).is_none() {
         bail!(
@@ -257,10 +256,10 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     if args.runs == 0 {
         bail!("--runs must be at least 1");
     }
-    if let Some(cap) = args.cost_cap_usd {
-        if !(cap.is_finite() && cap >= 0.0) {
-            bail!("--cost-cap-usd must be a non-negative number");
-        }
+    if let Some(cap) = args.cost_cap_usd
+        && !(cap.is_finite() && cap >= 0.0)
+    {
+        bail!("--cost-cap-usd must be a non-negative number");
     }
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()

@@ -122,15 +122,14 @@ pub async fn rerun(recorded: &RecordedEpisode, pricing: Pricing) -> Result<Repla
             executed.len()
         ));
     }
-    if let Some(old) = &recorded.summary {
-        if (old.success, old.plan_length, old.replans)
+    if let Some(old) = &recorded.summary
+        && (old.success, old.plan_length, old.replans)
             != (summary.success, summary.plan_length, summary.replans)
-        {
-            divergences.push(format!(
+    {
+        divergences.push(format!(
                 "result: recorded success={} length={} replans={}, rerun success={} length={} replans={}",
                 old.success, old.plan_length, old.replans, summary.success, summary.plan_length, summary.replans
             ));
-        }
     }
     Ok(ReplayReport {
         llm_calls: recorded.llm_calls.len(),
