@@ -471,24 +471,7 @@ fn explore(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<
         }
         let n = belief.area.len().max(1) as f64;
         let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
-        let mut points = grid_points(belief, 1.0);
-        points.retain(|p| p.distance(here) > 1.0);
-        points.sort_by(|a, b| {
-            a.distance(centroid)
-                .total_cmp(&b.distance(centroid))
-                .then(a.x.total_cmp(&b.x))
-                .then(a.y.total_cmp(&b.y))
-        });
-        for p in points.into_iter().take(24) {
-            let w = Primitive::walk_to(Target::point(p.x, p.y));
-            if let Ok(e) = belief.check(&w) {
-                out.push(Plan {
-                    primitives: vec![w],
-                    cost_s: e.duration_s,
-                });
-                break;
-            }
-        }
+        out.extend(walk_towards(belief, centroid, 1.0, 24));
         return out;
     }
     // Already beside the goal and still no plan: go and look closer at an uncertain box instead of
@@ -566,26 +549,7 @@ fn explore(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<
         && let Some(g) = belief.object(goal)
     {
         // Nothing beside the goal is reachable: get as close to it as the belief allows.
-        let target = g.center();
-        let mut points = grid_points(belief, 0.5);
-        points.retain(|p| p.distance(here) > 0.5);
-        // nearest to the goal first; bounded, this is a fallback
-        points.sort_by(|a, b| {
-            a.distance(target)
-                .total_cmp(&b.distance(target))
-                .then(a.x.total_cmp(&b.x))
-                .then(a.y.total_cmp(&b.y))
-        });
-        for p in points.into_iter().take(30) {
-            let w = Primitive::walk_to(Target::point(p.x, p.y));
-            if let Ok(e) = belief.check(&w) {
-                out.push(Plan {
-                    primitives: vec![w],
-                    cost_s: e.duration_s,
-                });
-                break;
-            }
-        }
+        out.extend(walk_towards(belief, g.center(), 0.5, 30));
     }
     out.sort_by(|a, b| {
         a.len()
@@ -594,6 +558,27 @@ fn explore(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<
             .then_with(|| a.key().cmp(&b.key()))
     });
     out
+}
+
+/// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot),
+/// trying at most `tries` points, nearest first: an exploration fallback, so its cost is bounded.
+fn walk_towards(belief: &SceneModel, towards: Vec2, step_m: f64, tries: usize) -> Option<Plan> {
+    let here = belief.robot.position_m.xy();
+    let mut points = grid_points(belief, step_m);
+    points.retain(|p| p.distance(here) > step_m);
+    points.sort_by(|a, b| {
+        a.distance(towards)
+            .total_cmp(&b.distance(towards))
+            .then(a.x.total_cmp(&b.x))
+            .then(a.y.total_cmp(&b.y))
+    });
+    points.into_iter().take(tries).find_map(|p| {
+        let w = Primitive::walk_to(Target::point(p.x, p.y));
+        belief.check(&w).ok().map(|e| Plan {
+            primitives: vec![w],
+            cost_s: e.duration_s,
+        })
+    })
 }
 
 /// Points of a grid of `step_m` inside the area, row by row.
