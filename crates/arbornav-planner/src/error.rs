@@ -4,9 +4,10 @@ use arbornav_core::NodeId;
 
 /// What can go wrong building a planner or editing a tree.
 ///
-/// Language-model failures during an episode are not errors of the episode: they are counted in the
-/// summary and handled by a retry or a fallback. An episode only returns an error for a misconfigured
-/// planner or a broken invariant.
+/// Invalid answers during an episode are not errors of the episode: they are counted in the summary and
+/// handled by a repair turn or a fallback. An episode returns an error for a misconfigured planner, a
+/// broken invariant, or a model that could not be reached at all (its result would say nothing about the
+/// method).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlannerError {
@@ -28,6 +29,11 @@ pub enum PlannerError {
     /// A reward that is NaN or infinite.
     #[error("reward of node {0} is not a finite number")]
     NonFiniteReward(NodeId),
+    /// Calls kept failing for a reason other than their answer (transport, HTTP status, timeout, quota, a
+    /// replay miss) after the client's retries: three in a row. The episode's result would not be a result
+    /// of the method.
+    #[error("the language model is unavailable ({role} call failed: {error})")]
+    ModelUnavailable { role: String, error: String },
     /// The task the environment gave cannot be planned for.
     #[error("invalid task `{task}`: {reason}")]
     Task { task: String, reason: String },

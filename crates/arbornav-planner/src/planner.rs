@@ -318,6 +318,9 @@ impl Planner {
             cost_usd: 0.0,
             obs: None,
             last: None,
+            model_failures_in_a_row: 0,
+            last_model_failure: None,
+            model_failure: None,
             task,
         };
         ep.emit(EpisodeEvent::Started {
@@ -328,6 +331,15 @@ impl Planner {
         });
         let end_reason = ep.run(env).await?;
         let success = env.goal_reached() && ep.executed <= ep.task.max_primitives;
+        // Unavailable: calls kept failing, or the planner gave up while its last calls were failing.
+        let gave_up_on_failures = !success && ep.model_failures_in_a_row > 0;
+        if let Some((role, error)) = ep
+            .model_failure
+            .take()
+            .or_else(|| ep.last_model_failure.take().filter(|_| gave_up_on_failures))
+        {
+            return Err(PlannerError::ModelUnavailable { role, error });
+        }
         let summary = EpisodeSummary {
             scenario: ep.task.name.clone(),
             method: self.config.method,
@@ -408,7 +420,18 @@ struct Episode<'p, 's> {
     obs: Option<Observation>,
     /// What the last executed primitive did.
     last: Option<LastStep>,
+    /// Calls in a row that failed for a reason other than their answer (transport, HTTP status, timeout,
+    /// quota, replay miss), after the client's own retries.
+    model_failures_in_a_row: u32,
+    /// Set once [`MODEL_FAILURES_TO_GIVE_UP`] calls in a row failed so: the model is unavailable.
+    /// The latest such failure (role, error).
+    last_model_failure: Option<(String, String)>,
+    model_failure: Option<(String, String)>,
 }
+
+/// An isolated failed call is survived (a fallback or the next call saves the episode); this many in a
+/// row mean the model is unavailable and the episode is an error, not a result.
+const MODEL_FAILURES_TO_GIVE_UP: u32 = 3;
 
 enum Replan {
     /// The tree still has a plan.
@@ -673,6 +696,7 @@ impl Episode<'_, '_> {
         let name = role.as_str();
         match result {
             Ok(response) => {
+                self.model_failures_in_a_row = 0;
                 let cost_usd = match self.planner.ledger.record(
                     name,
                     &response,
@@ -711,10 +735,18 @@ impl Episode<'_, '_> {
             Err(e) => {
                 let stats = self.roles.entry(name.to_owned()).or_default();
                 stats.calls += 1;
+                let error = e.to_string();
                 if e.is_invalid_answer() {
                     stats.invalid_answers += 1;
+                } else {
+                    self.model_failures_in_a_row += 1;
+                    self.last_model_failure = Some((name.to_owned(), error.clone()));
+                    if self.model_failures_in_a_row >= MODEL_FAILURES_TO_GIVE_UP
+                        && self.model_failure.is_none()
+                    {
+                        self.model_failure = self.last_model_failure.clone();
+                    }
                 }
-                let error = e.to_string();
                 self.emit(EpisodeEvent::LlmCall(LlmCallRecord {
                     role: name.to_owned(),
                     request,

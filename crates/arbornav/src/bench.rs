@@ -225,6 +225,13 @@ pub async fn run_benchmark(
                     Err(e) => {
                         progress.message(&format!("episode {} failed to run: {e:#}", key.stem()));
                         errors.push((key, format!("{e:#}")));
+                        // An episode that cannot run (the model unreachable, a cassette without the
+                        // answer) says nothing about the method, and the next ones would fail alike:
+                        // stop starting episodes; what finished is kept for --resume.
+                        if !stop_starting {
+                            stop_starting = true;
+                            progress.message("no new episodes: fix the cause and rerun with --resume");
+                        }
                     }
                 }
             }

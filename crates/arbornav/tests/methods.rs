@@ -233,3 +233,50 @@ async fn profile_s4_offline_answers() {
         }
     }
 }
+
+/// A model that cannot be reached: every call fails as the HTTP client reports a refused connection.
+struct Unreachable;
+
+#[async_trait::async_trait]
+impl arbornav_llm::ChatModel for Unreachable {
+    async fn complete(
+        &self,
+        _: &arbornav_llm::ChatRequest,
+    ) -> Result<arbornav_llm::ChatResponse, arbornav_llm::LlmError> {
+        Err(arbornav_llm::LlmError::Transport {
+            message: "connection refused".into(),
+            attempts: 5,
+        })
+    }
+    fn info(&self) -> arbornav_llm::BackendInfo {
+        arbornav_llm::BackendInfo {
+            backend: "test".into(),
+            model: "unreachable".into(),
+            endpoint: None,
+        }
+    }
+}
+
+/// An unreachable model is an error of the episode, not an unsuccessful episode: its result would say
+/// nothing about the method.
+#[tokio::test]
+async fn an_unreachable_model_is_an_error_not_a_failed_episode() {
+    let scenario = Scenario::builtin("S1").unwrap();
+    for method in Method::ALL {
+        let mut env = PerfectEnv::new(&scenario, 0);
+        let planner = Planner::builder()
+            .method(method)
+            .model(Arc::new(Unreachable))
+            .seed(0)
+            .build()
+            .unwrap();
+        let err = planner
+            .run_episode(&mut env, &mut VecSink::default())
+            .await
+            .unwrap_err();
+        assert!(
+            matches!(err, arbornav_planner::PlannerError::ModelUnavailable { ref error, .. } if error.contains("connection refused")),
+            "{method}: {err}"
+        );
+    }
+}
