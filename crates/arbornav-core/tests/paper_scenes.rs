@@ -1,4 +1,5 @@
-//! The reference search on models of the paper's four scenarios (ground truth, full information).
+//! The reference search on hand-built models of the paper's four scenarios (ground truth, full
+//! information; see `common/scenes.rs` for how they relate to the shipped scenario files).
 
 mod common;
 

@@ -1,5 +1,7 @@
-//! Hand-built scene models mirroring `assets/scenarios/s1.toml` .. `s4.toml` (ground truth), shared by the
-//! tests and the search bench.
+//! Hand-built scene models in the spirit of the paper's four scenarios (ground truth), shared by the tests
+//! and the search bench. S1 and S2 follow `assets/scenarios/s1.toml` and `s2.toml`; S3 and S4 are earlier
+//! drafts of those files, kept because they exercise the search well. The shipped scenarios themselves are
+//! tested through the simulator (`crates/arbornav-sim/tests/reference_plans.rs`).
 
 #![allow(dead_code)]
 
