@@ -24,6 +24,14 @@ pub trait Environment {
     fn snapshot(&self) -> Option<WorldSnapshot> {
         None
     }
+
+    /// The motion of the last executed primitive as ground-truth frames, oldest first, each taken once:
+    /// a physics executor returns the frames it sampled while a skill ran (at 30 Hz or more), so that a
+    /// recording plays the motion back; an executor that sets states directly returns none. For
+    /// visualisation and recording only, never for planning.
+    fn take_motion(&mut self) -> Vec<WorldSnapshot> {
+        Vec::new()
+    }
 }
 
 /// A body of the world in ground truth, for visualisation.

@@ -119,6 +119,10 @@ pub struct Effect {
     pub detail: String,
     /// The robot's waypoints in the ground plane, start first (empty where a search did not ask for them).
     pub robot_path: Vec<Vec2>,
+    /// For a push: the box centre's waypoints, start first (two points for a straight push, three for an
+    /// L-shaped one); empty otherwise. A physics executor pushes leg by leg along them.
+    #[serde(default)]
+    pub box_path: Vec<Vec2>,
 }
 
 /// Why a primitive is infeasible in a [`SceneModel`].
@@ -463,6 +467,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                 duration_s: d / speed,
                 detail: format!("walked {d:.2} m on top of {on} to {}", fmt_pt(goal)),
                 robot_path: vec![start, goal],
+                box_path: Vec::new(),
             });
         }
         if !self.grid.disc_in_area(goal) {
@@ -510,6 +515,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             duration_s: len / speed,
             detail: format!("walked {len:.2} m to {}", fmt_pt(goal)),
             robot_path: path,
+            box_path: Vec::new(),
         })
     }
 
@@ -578,6 +584,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                 duration_s: 0.0,
                 detail: format!("{object} is already at {}", fmt_pt(to)),
                 robot_path: Vec::new(),
+                box_path: Vec::new(),
             });
         }
         let mut routes = vec![vec![d]];
@@ -656,6 +663,15 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                 fmt_pt(to)
             ),
             robot_path: route.path,
+            box_path: {
+                let mut pts = vec![from];
+                let mut at = from;
+                for seg in routes.get(k).map(Vec::as_slice).unwrap_or(&[]) {
+                    at = at + *seg;
+                    pts.push(at);
+                }
+                pts
+            },
         })
     }
 
@@ -1136,6 +1152,7 @@ impl SceneModel {
             duration_s: CLIMB_DURATION_S,
             detail: format!("climbed {rise:.2} m onto {object}"),
             robot_path: vec![here, c],
+            box_path: Vec::new(),
         })
     }
 }

@@ -38,12 +38,14 @@
 
 mod env;
 mod error;
+mod locomotion;
 mod perception;
 mod scenario;
 mod world;
 
 pub use env::{PerfectEnv, reference_plan};
 pub use error::{Problem, ScenarioError};
+pub use locomotion::{Locomotion, LocomotionLimits, StepReport, VelocityCommand};
 pub use perception::{Perception, Sighting};
 pub use scenario::{
     DEFAULT_BOX_MASS_KG, DEFAULT_FRICTION, DEFAULT_MAX_PRIMITIVES, DEFAULT_SENSOR_HEIGHT_M,

@@ -7,13 +7,17 @@
 //! perfect controller sets states directly), so nothing drifts.
 //! This module must never expose ground truth to a planner: only the perception reads it.
 
+use crate::locomotion::{Locomotion, StepReport, VelocityCommand};
 use crate::scenario::{ObjectSpec, Scenario};
 use arbornav_core::{
     BodySnapshot, ObjectId, ObjectKind, Rect, RobotState, Vec2, Vec3, WorldSnapshot,
 };
+use rapier3d::control::{
+    CharacterAutostep, CharacterCollision, CharacterLength, KinematicCharacterController,
+};
 use rapier3d::prelude::{
-    ColliderBuilder, ColliderHandle, PhysicsWorld, Pose, QueryFilter, Ray, RigidBodyBuilder,
-    RigidBodyHandle, Vector,
+    ColliderBuilder, ColliderHandle, InteractionGroups, PhysicsWorld, Pose, QueryFilter, Ray,
+    RigidBodyBuilder, RigidBodyHandle, SharedShape, Vector,
 };
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
@@ -85,7 +89,18 @@ pub struct World {
     robot: RobotState,
     robot_handles: Handles,
     robot_size_m: Vec3,
+    robot_shape: SharedShape,
+    /// Physics steps integrated so far (0 in the perfect-controller setting, which never integrates).
+    physics_steps: u64,
+    /// Where each movable box was when its `pose_version` last changed (dynamics bump the version only
+    /// when a box has really moved, so that the perception does not treat every micro-slide as news).
+    version_anchor: BTreeMap<ObjectId, Vec2>,
 }
+
+/// Largest move of a box, metres, that does not count as a new pose for the perception.
+const POSE_VERSION_STEP_M: f64 = 0.02;
+/// The robot stands on a surface when its feet are within this of it, metres.
+const SUPPORT_TOLERANCE_M: f64 = 0.06;
 
 fn v(x: f64, y: f64, z: f64) -> Vector {
     Vector::new(x as f32, y as f32, z as f32)
@@ -115,8 +130,9 @@ impl World {
         for spec in &scenario.objects {
             let o = TruthObject::from_spec(spec);
             let centre = o.center_m();
+            // Boxes slide but do not tip or turn: the planner's world model is axis-aligned (docs/robot.md).
             let body = if o.movable {
-                RigidBodyBuilder::dynamic()
+                RigidBodyBuilder::dynamic().lock_rotations()
             } else {
                 RigidBodyBuilder::fixed()
             }
@@ -144,15 +160,24 @@ impl World {
             yaw_rad: scenario.start.yaw_rad,
             standing_on: None,
         };
-        let (rb, _robot_collider) = physics.insert(
-            RigidBodyBuilder::kinematic_position_based(),
-            ColliderBuilder::cuboid(
-                (r.length_m / 2.0) as f32,
-                (r.width_m / 2.0) as f32,
-                (r.height_m / 2.0) as f32,
-            )
-            .mass(15.0),
+        let robot_shape = SharedShape::cuboid(
+            (r.length_m / 2.0) as f32,
+            (r.width_m / 2.0) as f32,
+            (r.height_m / 2.0) as f32,
         );
+        // The body exerts forces only through the locomotion layer's bounded impulses: its collider takes
+        // part in no contact pair (a kinematic body in the solver would push boxes with unbounded force).
+        let (rb, _robot_collider) = physics.insert(
+            RigidBodyBuilder::kinematic_position_based().can_sleep(false),
+            ColliderBuilder::new(robot_shape.clone())
+                .mass(15.0)
+                .collision_groups(InteractionGroups::none()),
+        );
+        let version_anchor = objects
+            .values()
+            .filter(|o: &&TruthObject| o.movable)
+            .map(|o| (o.id.clone(), o.position_m))
+            .collect();
         let mut world = World {
             physics,
             objects,
@@ -161,6 +186,9 @@ impl World {
             robot,
             robot_handles: Handles { body: rb },
             robot_size_m,
+            robot_shape,
+            physics_steps: 0,
+            version_anchor,
         };
         world.sync_robot();
         world.refresh();
@@ -200,6 +228,9 @@ impl World {
         };
         o.position_m = position_m;
         o.pose_version = o.pose_version.wrapping_add(1);
+        if let Some(a) = self.version_anchor.get_mut(id) {
+            *a = position_m;
+        }
         let centre = o.center_m();
         if let Some(h) = self.handles.get(id)
             && let Some(body) = self.physics.bodies.get_mut(h.body)
@@ -334,4 +365,248 @@ impl World {
         let digest = Sha256::digest(text.as_bytes());
         digest.iter().map(|b| format!("{b:02x}")).collect()
     }
+}
+
+/// The character controller of the robot body: absolute autostep at the climb limit, 1 cm skin, slides.
+fn character_controller(max_step_m: f64) -> KinematicCharacterController {
+    KinematicCharacterController {
+        up: Vector::Z,
+        offset: CharacterLength::Absolute(0.01),
+        slide: true,
+        autostep: Some(CharacterAutostep {
+            max_height: CharacterLength::Absolute(max_step_m as f32),
+            min_width: CharacterLength::Absolute(0.05),
+            include_dynamic_bodies: true,
+        }),
+        snap_to_ground: Some(CharacterLength::Absolute(0.05)),
+        ..KinematicCharacterController::default()
+    }
+}
+
+/// Physics: the robot moved by the locomotion layer, boxes integrated by Rapier (used by the physics
+/// executor and the training environments; the perfect controller never calls these).
+impl World {
+    /// Integrates one physics step of `dt_s` seconds: the locomotion layer tracks `command`, the character
+    /// controller moves the body (sliding, stepping up at most `max_step_m`, falling under gravity), the
+    /// body pushes the dynamic boxes it touches with a bounded force, and Rapier integrates the boxes. The
+    /// ground truth (robot pose, what it stands on, box positions) follows the Rapier state afterwards.
+    pub fn step_robot(
+        &mut self,
+        loco: &mut Locomotion,
+        command: VelocityCommand,
+        dt_s: f64,
+    ) -> StepReport {
+        let dt_s = if dt_s.is_finite() {
+            dt_s.clamp(1e-4, 0.1)
+        } else {
+            0.02
+        };
+        if self.physics_steps == 0 {
+            // Rapier's character controller needs the world stepped once before the first move.
+            self.physics.integration_parameters.dt = dt_s as f32;
+            self.physics.step();
+        }
+        self.physics.integration_parameters.dt = dt_s as f32;
+        let v = loco.track(command, dt_s);
+        let yaw = self.robot.yaw_rad + v.yaw_rate_rad_s * dt_s;
+        let (s, c) = yaw.sin_cos();
+        let dx = (v.forward_m_s * c - v.lateral_m_s * s) * dt_s;
+        let dy = (v.forward_m_s * s + v.lateral_m_s * c) * dt_s;
+        loco.vertical_m_s = (loco.vertical_m_s - 9.81 * dt_s).max(-10.0);
+        let desired = v3(dx, dy, loco.vertical_m_s * dt_s);
+        let controller = character_controller(loco.limits.max_step_m);
+        let Some(start) = self
+            .physics
+            .bodies
+            .get(self.robot_handles.body)
+            .map(|b| *b.position())
+        else {
+            return StepReport {
+                grounded: false,
+                moved_m: 0.0,
+                blocked: false,
+            };
+        };
+        let pose = Pose::new(start.translation, Vector::new(0.0, 0.0, yaw as f32));
+        let mut collisions: Vec<CharacterCollision> = Vec::new();
+        let movement = {
+            let filter = QueryFilter::default().exclude_rigid_body(self.robot_handles.body);
+            let queries = self.physics.broad_phase.as_query_pipeline(
+                self.physics.narrow_phase.query_dispatcher(),
+                &self.physics.bodies,
+                &self.physics.colliders,
+                filter,
+            );
+            controller.move_shape(
+                dt_s as f32,
+                &queries,
+                self.robot_shape.as_ref(),
+                &pose,
+                desired,
+                |c| collisions.push(c),
+            )
+        };
+        if movement.grounded {
+            loco.vertical_m_s = 0.0;
+        }
+        let body_velocity = v3(dx / dt_s, dy / dt_s, 0.0);
+        self.push_touched_boxes(&collisions, body_velocity, loco, dt_s);
+        let mut next = pose;
+        next.translation += movement.translation;
+        if let Some(body) = self.physics.bodies.get_mut(self.robot_handles.body) {
+            body.set_next_kinematic_position(next);
+        }
+        self.physics.step();
+        self.physics_steps += 1;
+        self.sync_from_physics(yaw);
+        let moved = movement.translation;
+        let moved_m = f64::from((moved.x * moved.x + moved.y * moved.y).sqrt());
+        let wanted_m = (dx * dx + dy * dy).sqrt();
+        StepReport {
+            grounded: movement.grounded,
+            moved_m,
+            blocked: !collisions.is_empty() && moved_m + 1e-4 < wanted_m * 0.9,
+        }
+    }
+
+    /// Pushes the dynamic boxes the body ran into. Per box and step, the body applies along the contact
+    /// normal the impulse that brings the box to the body's own speed along that normal (plus what ground
+    /// friction takes during the step), capped at `max_push_force_n * dt`: a light box is pushed at the
+    /// body's speed, one whose friction exceeds the cap does not move. (Rapier's
+    /// `solve_character_collision_impulses` transfers only the blocked remainder of the move, which leaves a
+    /// pushed box at about half the body's speed; docs/robot.md.)
+    fn push_touched_boxes(
+        &mut self,
+        collisions: &[CharacterCollision],
+        body_velocity: Vector,
+        loco: &Locomotion,
+        dt_s: f64,
+    ) {
+        let mut done: Vec<RigidBodyHandle> = Vec::new();
+        for c in collisions {
+            let Some(co) = self.physics.colliders.get(c.handle) else {
+                continue;
+            };
+            let Some(parent) = co.parent() else {
+                continue;
+            };
+            let friction = f64::from(co.friction());
+            if done.contains(&parent) {
+                continue;
+            }
+            // `normal1` is the obstacle's outward normal at the contact: the push goes the other way.
+            let n = -c.hit.normal1;
+            let nh = (n.x * n.x + n.y * n.y).sqrt();
+            if nh < 0.5 {
+                // A floor or a top under the feet, not a face to push.
+                continue;
+            }
+            let n = Vector::new(n.x / nh, n.y / nh, 0.0);
+            let Some(b) = self.physics.bodies.get_mut(parent) else {
+                continue;
+            };
+            if !b.is_dynamic() {
+                continue;
+            }
+            done.push(parent);
+            let vn = f64::from(body_velocity.dot(n));
+            if vn <= 0.0 {
+                continue;
+            }
+            let mass = f64::from(b.mass());
+            if mass <= 0.0 {
+                continue;
+            }
+            let vb = f64::from(b.linvel().dot(n));
+            let ground = (friction + crate::scenario::DEFAULT_FRICTION) / 2.0;
+            let need = mass * (vn - vb) + ground * mass * 9.81 * dt_s;
+            let impulse = need.clamp(0.0, loco.limits.max_push_force_n * dt_s);
+            let dv = n * (impulse / mass) as f32;
+            let v = b.linvel();
+            b.set_linvel(v + dv, true);
+        }
+    }
+
+    /// Makes the ground truth follow Rapier after a step: box positions (with a new pose version when a box
+    /// has moved noticeably), the robot's pose and the surface it stands on.
+    fn sync_from_physics(&mut self, yaw_rad: f64) {
+        for (id, h) in &self.handles {
+            let Some(o) = self.objects.get_mut(id) else {
+                continue;
+            };
+            if !o.movable {
+                continue;
+            }
+            let Some(b) = self.physics.bodies.get(h.body) else {
+                continue;
+            };
+            let t = b.translation();
+            let p = Vec2::new(f64::from(t.x), f64::from(t.y));
+            if p.is_finite() {
+                o.position_m = p;
+            }
+            if let Some(a) = self.version_anchor.get_mut(id)
+                && a.distance(p) > POSE_VERSION_STEP_M
+            {
+                *a = p;
+                o.pose_version = o.pose_version.wrapping_add(1);
+            }
+        }
+        let Some(t) = self
+            .physics
+            .bodies
+            .get(self.robot_handles.body)
+            .map(|b| b.translation())
+        else {
+            return;
+        };
+        let centre = Vec3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z));
+        let feet_z = centre.z - self.robot_size_m.z / 2.0;
+        self.robot.position_m = Vec3::new(centre.x, centre.y, feet_z);
+        self.robot.yaw_rad = wrap_angle(yaw_rad);
+        self.robot.standing_on = self
+            .support_under(centre)
+            .and_then(|(id, top)| ((feet_z - top).abs() <= SUPPORT_TOLERANCE_M).then_some(id));
+    }
+
+    /// The object straight under the robot's centre and the height of its top, if the first thing under
+    /// the body is an object (not the ground).
+    fn support_under(&self, centre: Vec3) -> Option<(ObjectId, f64)> {
+        let ray = Ray::new(v(centre.x, centre.y, centre.z), Vector::new(0.0, 0.0, -1.0));
+        let filter = QueryFilter::default().exclude_rigid_body(self.robot_handles.body);
+        let (handle, toi) = self.physics.cast_ray(&ray, 5.0, true, filter)?;
+        let id = self.by_collider.get(&handle)?;
+        Some((id.clone(), centre.z - f64::from(toi)))
+    }
+
+    /// Planar velocity of an object's body, metres per second (zero for fixed bodies).
+    pub fn object_velocity_m_s(&self, id: &ObjectId) -> Option<Vec2> {
+        let h = self.handles.get(id)?;
+        let v = self.physics.bodies.get(h.body)?.linvel();
+        Some(Vec2::new(f64::from(v.x), f64::from(v.y)))
+    }
+
+    /// Physics steps integrated so far.
+    pub fn physics_steps(&self) -> u64 {
+        self.physics_steps
+    }
+}
+
+fn v3(x: f64, y: f64, z: f64) -> Vector {
+    v(x, y, z)
+}
+
+/// The angle in (-π, π].
+pub(crate) fn wrap_angle(a: f64) -> f64 {
+    if !a.is_finite() {
+        return 0.0;
+    }
+    let t = std::f64::consts::TAU;
+    let mut r = a % t;
+    if r > std::f64::consts::PI {
+        r -= t;
+    } else if r <= -std::f64::consts::PI {
+        r += t;
+    }
+    r
 }
