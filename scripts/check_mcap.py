@@ -13,13 +13,18 @@ What it checks, independently of the Rust code that wrote the file:
   * for a complete file: the summary's statistics agree with the counted messages, and a second pass with
     the official indexed reader (`make_reader(...).iter_decoded_messages`) sees the same counts;
   * with --expect-json: per-topic message counts (exactly, no topic missing or extra), and optionally
-    metadata key/values, attachment names and whether the file is truncated.
+    metadata key/values, attachment names, whether the file is truncated, and minimum message rates of
+    topics over time windows (a physics executor's motion: /scene at 30 Hz or more during a primitive).
 
 EXPECT.json:
     {"topics": {"/llm": 3, "/scene": 7},
      "metadata": {"arbornav": {"scenario": "S1"}},      # optional, subset of each record
      "attachments": ["S1.toml"],                           # optional, exact list of names
-     "truncated": false}                                   # optional
+     "truncated": false,                                   # optional
+     "rates": [{"topic": "/scene", "from_s": 0.1, "to_s": 2.6, "min_hz": 30}]}   # optional
+    A rate holds when the topic has messages within [from_s, to_s] at most 1/min_hz apart, the first at
+    most 1/min_hz after from_s and the last at most 1/min_hz before to_s (log times, distinct times
+    counted once).
 
 Exit status: 0 when every check passed, 1 when any failed, 2 on a usage error.
 """
@@ -81,6 +86,8 @@ class Checker:
         self.json_schemas = {}  # schema id -> parsed jsonschema
         self.counts = OrderedDict()  # topic -> count
         self.last_time = {}  # channel id -> last log time
+        self.times = {}  # topic -> log times in file order
+        self.rates = []  # measured rates of the expectation's windows
         self.metadata = []  # (name, dict)
         self.attachments = []  # names
         self.statistics = None
@@ -142,6 +149,7 @@ class Checker:
         if last is not None and msg.log_time < last:
             self.fail(f"{where}: log time {msg.log_time} goes back (previous {last})")
         self.last_time[msg.channel_id] = msg.log_time
+        self.times.setdefault(topic, []).append(msg.log_time)
         schema = self.schemas.get(channel.schema_id)
         if channel.message_encoding == "json":
             self.check_json(where, msg.data, schema)
@@ -269,8 +277,34 @@ class Checker:
                     self.fail(f"metadata {name}.{key} = {records[0].get(key)!r}, expected {value!r}")
         if "attachments" in expect and sorted(expect["attachments"]) != sorted(self.attachments):
             self.fail(f"attachments {sorted(self.attachments)}, expected {sorted(expect['attachments'])}")
+        for rate in expect.get("rates", []):
+            self.check_rate(rate)
         if "truncated" in expect and bool(expect["truncated"]) != (not self.complete):
             self.fail(f"truncated = {not self.complete}, expected {bool(expect['truncated'])}")
+
+    def check_rate(self, rate):
+        try:
+            topic = rate["topic"]
+            lo, hi = round(float(rate["from_s"]) * 1e9), round(float(rate["to_s"]) * 1e9)
+            min_hz = float(rate["min_hz"])
+        except (KeyError, TypeError, ValueError) as e:
+            self.fail(f"rate expectation {rate!r} is malformed ({e})")
+            return
+        times = sorted(set(t for t in self.times.get(topic, []) if lo <= t <= hi))
+        where = f"rate of {topic} over {lo / 1e9:.3f}-{hi / 1e9:.3f} s"
+        if len(times) < 2 or hi <= lo or min_hz <= 0:
+            self.fail(f"{where}: {len(times)} message time(s), need at least 2")
+            return
+        gaps = [b - a for a, b in zip(times, times[1:])]
+        gaps += [times[0] - lo, hi - times[-1]]
+        max_gap_s = max(gaps) / 1e9
+        mean_hz = (len(times) - 1) / ((times[-1] - times[0]) / 1e9)
+        self.rates.append({"topic": topic, "from_s": lo / 1e9, "to_s": hi / 1e9, "messages": len(times),
+                           "max_gap_s": max_gap_s, "mean_hz": mean_hz})
+        # one nanosecond of rounding allowed
+        if max(gaps) > 1e9 / min_hz + 1:
+            self.fail(f"{where}: largest gap {max_gap_s:.4f} s is more than 1/{min_hz:g} Hz "
+                      f"({len(times)} message times, mean {mean_hz:.1f} Hz)")
 
     def report(self):
         return {
@@ -286,6 +320,7 @@ class Checker:
             },
             "metadata": {name: m for name, m in self.metadata},
             "attachments": self.attachments,
+            "rates": self.rates,
             "failures": self.failures,
         }
 

@@ -219,6 +219,16 @@ pub enum EpisodeEvent {
         step: u32,
         reason: String,
     },
+    /// The motion of the primitive about to be reported by the next `Executed` event, as ground-truth
+    /// frames sampled by a physics executor (`Environment::take_motion`). Stamped with the primitive's
+    /// start; each frame carries its own simulated time, strictly increasing and within the primitive's
+    /// time span (the planner drops frames that are not). Only emitted when the environment returned
+    /// frames: a perfect controller has none. For visualisation and recording only.
+    Motion {
+        /// The step of the `Executed` event that follows.
+        step: u32,
+        frames: Vec<WorldSnapshot>,
+    },
     Executed {
         step: u32,
         node: Option<NodeId>,

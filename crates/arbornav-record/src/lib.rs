@@ -6,7 +6,8 @@
 //! An [`McapRecorder`] is an [`arbornav_planner::EventSink`]: hand it to the planner and every event of the
 //! episode lands in one file — the ground-truth 3D scene (`/scene`, `/tf`, `/robot/pose`), the robot's
 //! beliefs (`/beliefs`, `/beliefs/json`), the primitive tree (`/tree`), every language-model call (`/llm`),
-//! the executed primitives (`/primitives`), the advisor and arborist (`/advisor`, `/arborist`,
+//! the executed primitives (`/primitives`), the motion of a physics executor frame by frame (`/motion`, with
+//! `/scene`, `/tf` and `/robot/pose` at every frame), the advisor and arborist (`/advisor`, `/arborist`,
 //! `/replans`), a readable log (`/log`) and the summary (`/summary`). The file's `arbornav` metadata
 //! record names scenario, method, seed, backend, model and versions; the scenario file is attached.
 //! [`TOPICS`] lists every topic; docs/recording.md explains them.
@@ -42,6 +43,7 @@
 //! # Ok::<(), arbornav_record::RecordError>(())
 //! ```
 
+mod clock;
 mod error;
 mod meta;
 mod reader;
@@ -51,7 +53,7 @@ mod timeline;
 mod topics;
 
 pub use error::RecordError;
-pub use meta::{FORMAT, METADATA_NAME, RecordingMeta};
+pub use meta::{DEFAULT_EXECUTOR, FORMAT, METADATA_NAME, RecordingMeta};
 pub use reader::{ExecutedPrimitive, RecordedEpisode, read_episode, read_episode_bytes};
 pub use recorder::{McapRecorder, RecordingStats};
 pub use scene::{ROBOT_FRAME, WORLD_FRAME};

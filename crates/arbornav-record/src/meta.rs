@@ -10,6 +10,9 @@ pub const METADATA_NAME: &str = "arbornav";
 /// Value of the `format` metadata key; changes when the layout of the file changes incompatibly.
 pub const FORMAT: &str = "arbornav-episode/1";
 
+/// The executor of recordings whose metadata names none (written before executors could be chosen).
+pub const DEFAULT_EXECUTOR: &str = "perfect";
+
 /// Prefix of the metadata keys that carry component versions (`version.arbornav-record` = `0.1.0`).
 const VERSION_PREFIX: &str = "version.";
 
@@ -34,6 +37,9 @@ pub struct RecordingMeta {
     /// The planner's configuration as JSON (`arbornav_planner::PlannerConfig`), so that a replay can rebuild
     /// the same planner.
     pub planner_config: Option<String>,
+    /// Which executor ran the primitives: `perfect` (the perfect controller) or `physics` (the skill
+    /// policies in Rapier). Metadata key `executor`; a recording without it was made by `perfect`.
+    pub executor: String,
 }
 
 impl RecordingMeta {
@@ -59,7 +65,14 @@ impl RecordingMeta {
             scenario_file_name: None,
             scenario_text: None,
             planner_config: None,
+            executor: DEFAULT_EXECUTOR.to_string(),
         }
+    }
+
+    /// Names the executor that ran the primitives (`perfect`, `physics`).
+    pub fn with_executor(mut self, executor: impl Into<String>) -> Self {
+        self.executor = executor.into();
+        self
     }
 
     /// Attaches the scenario file (its name, e.g. `S1.toml`, and its text).
@@ -124,6 +137,7 @@ impl RecordingMeta {
         m.insert("seed".to_string(), self.seed.to_string());
         m.insert("backend".to_string(), self.backend.clone());
         m.insert("model".to_string(), self.model.clone());
+        m.insert("executor".to_string(), self.executor.clone());
         if let Some(name) = self.attachment_name() {
             m.insert("scenario_file".to_string(), name);
         }
@@ -171,6 +185,10 @@ impl RecordingMeta {
             scenario_file_name: m.get("scenario_file").cloned(),
             scenario_text: None,
             planner_config: m.get("planner_config").cloned(),
+            executor: m
+                .get("executor")
+                .cloned()
+                .unwrap_or_else(|| DEFAULT_EXECUTOR.to_string()),
         })
     }
 }
@@ -213,6 +231,18 @@ mod tests {
         );
         assert_eq!(RecordingMeta::from_metadata(&map), Ok(meta.clone()));
         assert_eq!(meta.file_name(), "S2-tree-seed7.mcap");
+        assert_eq!(map.get("executor").map(String::as_str), Some("perfect"));
+        let physics = meta.clone().with_executor("physics");
+        let map = physics.to_metadata();
+        assert_eq!(map.get("executor").map(String::as_str), Some("physics"));
+        assert_eq!(RecordingMeta::from_metadata(&map), Ok(physics));
+        // A recording made before executors existed says nothing: the perfect controller ran it.
+        let mut old = meta.to_metadata();
+        old.remove("executor");
+        assert_eq!(
+            RecordingMeta::from_metadata(&old).map(|m| m.executor),
+            Ok("perfect".to_string())
+        );
         let odd = RecordingMeta {
             scenario: "my scene/1".into(),
             ..meta

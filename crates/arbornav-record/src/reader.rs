@@ -205,7 +205,14 @@ impl Scan {
                 let n = self.counts.entry(topic.clone()).or_insert(0);
                 *n += 1;
                 let index = *n;
-                if let Some(tag) = tag_of(&topic) {
+                if topic == TOPIC_MOTION {
+                    match decode_motion_frame(&data) {
+                        Ok(m) => self.motion_frame(m),
+                        Err(e) => self
+                            .notes
+                            .push(format!("{topic} message {index} skipped: {e}")),
+                    }
+                } else if let Some(tag) = tag_of(&topic) {
                     match decode_json_event(&data, tag) {
                         Ok(event) => self.events.push(event),
                         Err(e) => self
@@ -216,6 +223,29 @@ impl Scan {
             }
             _ => {}
         }
+    }
+
+    /// Appends a `/motion` frame to the motion event it belongs to: the last event, if it is the motion
+    /// of the same step started at the same time (the recorder writes a motion's frames one after the
+    /// other), else a new motion event.
+    fn motion_frame(&mut self, m: MotionFrame) {
+        if let Some(TimedEvent {
+            time_s,
+            event: EpisodeEvent::Motion { step, frames },
+        }) = self.events.last_mut()
+            && *step == m.step
+            && time_s.to_bits() == m.start_s.to_bits()
+        {
+            frames.push(m.frame);
+            return;
+        }
+        self.events.push(TimedEvent {
+            time_s: m.start_s,
+            event: EpisodeEvent::Motion {
+                step: m.step,
+                frames: vec![m.frame],
+            },
+        });
     }
 
     fn finish(mut self, path: PathBuf, truncated: bool) -> Result<RecordedEpisode, RecordError> {
@@ -277,6 +307,34 @@ impl Scan {
             notes: self.notes,
         })
     }
+}
+
+/// One message of `/motion`.
+struct MotionFrame {
+    step: u32,
+    start_s: f64,
+    frame: WorldSnapshot,
+}
+
+fn decode_motion_frame(data: &[u8]) -> Result<MotionFrame, String> {
+    let mut value: Value = serde_json::from_slice(data).map_err(|e| format!("not JSON: {e}"))?;
+    let step = value
+        .get("step")
+        .and_then(Value::as_u64)
+        .and_then(|s| u32::try_from(s).ok())
+        .ok_or("no integer `step`")?;
+    let start_s = value
+        .get("start_s")
+        .and_then(Value::as_f64)
+        .ok_or("no numeric `start_s`")?;
+    let frame = value.get_mut("frame").map(Value::take).ok_or("no `frame`")?;
+    let frame: WorldSnapshot =
+        serde_json::from_value(frame).map_err(|e| format!("not a motion frame: {e}"))?;
+    Ok(MotionFrame {
+        step,
+        start_s,
+        frame,
+    })
 }
 
 fn decode_json_event(data: &[u8], tag: &str) -> Result<TimedEvent, String> {

@@ -3,6 +3,7 @@
 //! Never panics inside `on_event`: errors are kept and reported by `finish`. Never overwrites a file.
 
 use crate::RecordError;
+use crate::clock::Clock;
 use crate::meta::{METADATA_NAME, RecordingMeta, media_type};
 use crate::scene::{RobotPose, beliefs_update, robot_pose, scene_update, timestamp, transforms};
 use crate::timeline::{describe_event, level_of};
@@ -60,7 +61,7 @@ struct Open {
     log: Channel<Log>,
     json: BTreeMap<&'static str, Arc<RawChannel>>,
     task: Option<TaskSpec>,
-    last_ns: u64,
+    clock: Clock,
     events: u64,
     messages: BTreeMap<&'static str, u64>,
     first_error: Option<RecordError>,
@@ -69,12 +70,13 @@ struct Open {
     _context: Arc<Context>,
 }
 
-const JSON_TOPICS: [&str; 10] = [
+const JSON_TOPICS: [&str; 11] = [
     TOPIC_TASK,
     TOPIC_BELIEFS_JSON,
     TOPIC_TREE,
     TOPIC_LLM,
     TOPIC_PRIMITIVES,
+    TOPIC_MOTION,
     TOPIC_ADVISOR,
     TOPIC_ARBORIST,
     TOPIC_REPLANS,
@@ -169,7 +171,7 @@ impl McapRecorder {
             json,
             writer,
             task: None,
-            last_ns: 0,
+            clock: Clock::default(),
             events: 0,
             messages: BTreeMap::new(),
             first_error: None,
@@ -269,13 +271,7 @@ impl Open {
 
     /// Simulated seconds → nanoseconds, never decreasing (non-finite or negative times repeat the last).
     fn clock(&mut self, time_s: f64) -> u64 {
-        let ns = if time_s.is_finite() && time_s > 0.0 {
-            (time_s * 1e9).round() as u64
-        } else {
-            0
-        };
-        self.last_ns = self.last_ns.max(ns);
-        self.last_ns
+        self.clock.event(time_s)
     }
 
     fn count(&mut self, topic: &'static str) {
@@ -297,6 +293,33 @@ impl Open {
                 self.count(topic);
             }
             (Err(source), _) => self.fail(RecordError::Encode { topic, source }),
+            (Ok(_), None) => {}
+        }
+    }
+
+    /// One frame of a motion event on `/motion`, at the frame's own time.
+    fn motion_frame(
+        &mut self,
+        start_s: f64,
+        step: u32,
+        frame: &arbornav_core::WorldSnapshot,
+        ns: u64,
+    ) {
+        let body = serde_json::to_vec(&serde_json::json!({
+            "time_s": frame.time_s,
+            "step": step,
+            "start_s": start_s,
+            "frame": frame,
+        }));
+        match (body, self.json.get(TOPIC_MOTION)) {
+            (Ok(bytes), Some(channel)) => {
+                channel.log_with_meta(&bytes, PartialMetadata { log_time: Some(ns) });
+                self.count(TOPIC_MOTION);
+            }
+            (Err(source), _) => self.fail(RecordError::Encode {
+                topic: TOPIC_MOTION,
+                source,
+            }),
             (Ok(_), None) => {}
         }
     }
@@ -382,6 +405,17 @@ impl Open {
                 self.json(TOPIC_PRIMITIVES, event, ns);
                 if let Some(w) = world {
                     self.scene(Some(w), Some(RobotPose::from_world(w)), ns);
+                }
+                flush = true;
+            }
+            EpisodeEvent::Motion { step, frames } => {
+                // Each frame at its own time, as an executed world snapshot is drawn, so that Foxglove
+                // plays the motion back; frames out of order or before the event are not recorded.
+                for (i, frame_ns) in self.clock.motion(frames) {
+                    if let Some(frame) = frames.get(i) {
+                        self.motion_frame(event.time_s, *step, frame, frame_ns);
+                        self.scene(Some(frame), Some(RobotPose::from_world(frame)), frame_ns);
+                    }
                 }
                 flush = true;
             }

@@ -94,6 +94,21 @@ pub fn describe_event(event: &EpisodeEvent) -> String {
             None => format!("step {step} {primitive}: ok, {}", outcome.detail),
             Some(f) => format!("step {step} {primitive}: FAILED ({f}), {}", outcome.detail),
         },
+        EpisodeEvent::Motion { step, frames } => {
+            let span = match (frames.first(), frames.last()) {
+                (Some(a), Some(b)) => b.time_s - a.time_s,
+                _ => 0.0,
+            };
+            if frames.len() > 1 && span > 0.0 {
+                format!(
+                    "motion of step {step}: {} frame(s) over {span:.2} s ({:.0} Hz)",
+                    frames.len(),
+                    (frames.len() - 1) as f64 / span
+                )
+            } else {
+                format!("motion of step {step}: {} frame(s)", frames.len())
+            }
+        }
         EpisodeEvent::Log { level, message } => format!("[{}] {message}", level_name(*level)),
         EpisodeEvent::Finished(s) => format!(
             "finished: {} after {} primitive(s), {} replan(s), ${:.4}: {}",

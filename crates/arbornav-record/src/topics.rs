@@ -24,6 +24,9 @@ pub const TOPIC_TREE: &str = "/tree";
 pub const TOPIC_LLM: &str = "/llm";
 /// Every executed primitive and its outcome (`arbornav.Executed`).
 pub const TOPIC_PRIMITIVES: &str = "/primitives";
+/// The motion of a physics executor, one ground-truth frame per message at the frame's own time
+/// (`arbornav.MotionFrame`).
+pub const TOPIC_MOTION: &str = "/motion";
 /// The advisor's decisions (`arbornav.AdvisorDecision`).
 pub const TOPIC_ADVISOR: &str = "/advisor";
 /// The arborist's tree edits (`arbornav.ArboristEdit`).
@@ -59,19 +62,19 @@ pub const TOPICS: &[TopicInfo] = &[
         topic: TOPIC_SCENE,
         encoding: "protobuf",
         schema_name: "foxglove.SceneUpdate",
-        written_on: "started; observed; executed with a world snapshot",
+        written_on: "started; observed; executed with a world snapshot; every recorded motion frame",
     },
     TopicInfo {
         topic: TOPIC_TF,
         encoding: "protobuf",
         schema_name: "foxglove.FrameTransforms",
-        written_on: "observed; executed with a world snapshot",
+        written_on: "observed; executed with a world snapshot; every recorded motion frame",
     },
     TopicInfo {
         topic: TOPIC_ROBOT_POSE,
         encoding: "protobuf",
         schema_name: "foxglove.PoseInFrame",
-        written_on: "observed; executed with a world snapshot",
+        written_on: "observed; executed with a world snapshot; every recorded motion frame",
     },
     TopicInfo {
         topic: TOPIC_BELIEFS,
@@ -108,6 +111,12 @@ pub const TOPICS: &[TopicInfo] = &[
         encoding: "json",
         schema_name: "arbornav.Executed",
         written_on: "executed",
+    },
+    TopicInfo {
+        topic: TOPIC_MOTION,
+        encoding: "json",
+        schema_name: "arbornav.MotionFrame",
+        written_on: "motion: one message per recorded frame (finite time, not before the event, strictly increasing)",
     },
     TopicInfo {
         topic: TOPIC_ADVISOR,
@@ -155,6 +164,7 @@ pub fn json_schema(topic: &str) -> Option<Value> {
         TOPIC_TREE => tree(),
         TOPIC_LLM => llm_call(),
         TOPIC_PRIMITIVES => executed(),
+        TOPIC_MOTION => motion_frame(),
         TOPIC_ADVISOR => advisor(),
         TOPIC_ARBORIST => arborist(),
         TOPIC_REPLANS => replanned(),
@@ -482,6 +492,28 @@ fn executed() -> Body {
     )
 }
 
+fn motion_frame() -> Body {
+    let mut frame = world();
+    frame["type"] = json!("object");
+    frame["description"] = json!("ground truth at this instant (never seen by the planner)");
+    (
+        vec![
+            ("step", {
+                let mut s = int();
+                s["description"] =
+                    json!("the step of the executed primitive this motion belongs to");
+                s
+            }),
+            (
+                "start_s",
+                num("simulated time the primitive started (the motion event's time), seconds"),
+            ),
+            ("frame", frame),
+        ],
+        vec!["step", "start_s", "frame"],
+    )
+}
+
 fn advisor() -> Body {
     (
         vec![
@@ -583,38 +615,58 @@ fn summary() -> Body {
 pub fn expected_message_counts(
     trace: &[arbornav_planner::TimedEvent],
 ) -> std::collections::BTreeMap<String, u64> {
+    use arbornav_planner::EpisodeEvent;
     let mut c: std::collections::BTreeMap<String, u64> = std::collections::BTreeMap::new();
-    let mut add = |topic: &str| *c.entry(topic.to_string()).or_insert(0) += 1;
+    let mut add = |topic: &str, n: u64| {
+        if n > 0 {
+            *c.entry(topic.to_string()).or_insert(0) += n;
+        }
+    };
+    // Which motion frames are recorded depends on the log times before them.
+    let mut clock = crate::clock::Clock::default();
     for e in trace {
+        clock.event(e.time_s);
         match &e.event {
-            arbornav_planner::EpisodeEvent::Started { .. } => {
-                add("/task");
-                add("/scene");
+            EpisodeEvent::Started { .. } => {
+                add(TOPIC_TASK, 1);
+                add(TOPIC_SCENE, 1);
             }
-            arbornav_planner::EpisodeEvent::Observed { .. } => {
-                for t in ["/beliefs/json", "/beliefs", "/scene", "/tf", "/robot/pose"] {
-                    add(t);
+            EpisodeEvent::Observed { .. } => {
+                for t in [
+                    TOPIC_BELIEFS_JSON,
+                    TOPIC_BELIEFS,
+                    TOPIC_SCENE,
+                    TOPIC_TF,
+                    TOPIC_ROBOT_POSE,
+                ] {
+                    add(t, 1);
                 }
             }
-            arbornav_planner::EpisodeEvent::LlmCall(_) => add("/llm"),
-            arbornav_planner::EpisodeEvent::Tree(_) => add("/tree"),
-            arbornav_planner::EpisodeEvent::Advice(_) => add("/advisor"),
-            arbornav_planner::EpisodeEvent::Arborist(_) => add("/arborist"),
-            arbornav_planner::EpisodeEvent::Replanned { .. } => add("/replans"),
-            arbornav_planner::EpisodeEvent::Executed { world, .. } => {
-                add("/primitives");
+            EpisodeEvent::LlmCall(_) => add(TOPIC_LLM, 1),
+            EpisodeEvent::Tree(_) => add(TOPIC_TREE, 1),
+            EpisodeEvent::Advice(_) => add(TOPIC_ADVISOR, 1),
+            EpisodeEvent::Arborist(_) => add(TOPIC_ARBORIST, 1),
+            EpisodeEvent::Replanned { .. } => add(TOPIC_REPLANS, 1),
+            EpisodeEvent::Executed { world, .. } => {
+                add(TOPIC_PRIMITIVES, 1);
                 if world.is_some() {
-                    for t in ["/scene", "/tf", "/robot/pose"] {
-                        add(t);
+                    for t in [TOPIC_SCENE, TOPIC_TF, TOPIC_ROBOT_POSE] {
+                        add(t, 1);
                     }
                 }
             }
-            arbornav_planner::EpisodeEvent::Log { .. } => add("/log/json"),
-            arbornav_planner::EpisodeEvent::Finished(_) => add("/summary"),
+            EpisodeEvent::Motion { frames, .. } => {
+                let n = clock.motion(frames).len() as u64;
+                for t in [TOPIC_MOTION, TOPIC_SCENE, TOPIC_TF, TOPIC_ROBOT_POSE] {
+                    add(t, n);
+                }
+            }
+            EpisodeEvent::Log { .. } => add(TOPIC_LOG_JSON, 1),
+            EpisodeEvent::Finished(_) => add(TOPIC_SUMMARY, 1),
         }
         // Every event but the tree gives one /log line (the planner's own or a timeline line).
-        if !matches!(e.event, arbornav_planner::EpisodeEvent::Tree(_)) {
-            add("/log");
+        if !matches!(e.event, EpisodeEvent::Tree(_)) {
+            add(TOPIC_LOG, 1);
         }
     }
     c

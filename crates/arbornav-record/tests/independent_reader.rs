@@ -162,3 +162,79 @@ fn the_official_python_reader_reads_a_truncated_file() {
         serde_json::from_value(report["topics"].clone()).unwrap();
     assert_eq!(theirs, ours.message_counts);
 }
+
+#[test]
+fn the_official_python_reader_sees_the_motion_at_50_hz() {
+    let Some(python) = checker_or_skip() else {
+        return;
+    };
+    let path = scratch("independent-motion");
+    let trace = trace_with_motion();
+    let mut rec = McapRecorder::create(&path, &meta().with_executor("physics")).unwrap();
+    for e in &trace {
+        rec.on_event(e);
+    }
+    rec.finish().unwrap();
+    let spans = motion_spans(&trace);
+    assert_eq!(spans.len(), 2);
+    let rates = |min_hz: f64| -> Vec<serde_json::Value> {
+        spans
+            .iter()
+            .flat_map(|&(_, from, to)| {
+                ["/scene", "/tf", "/robot/pose", "/motion"].map(|topic| {
+                    serde_json::json!({"topic": topic, "from_s": from, "to_s": to, "min_hz": min_hz})
+                })
+            })
+            .collect()
+    };
+    let expect = path.with_extension("expect.json");
+    let report = path.with_extension("report.json");
+    std::fs::write(
+        &expect,
+        serde_json::to_vec(&serde_json::json!({
+            "topics": expected_counts(&trace),
+            "metadata": {"arbornav": {"executor": "physics"}},
+            "rates": rates(30.0),
+        }))
+        .unwrap(),
+    )
+    .unwrap();
+    let (ok, text) = run_checker(
+        &python,
+        &[
+            path.as_os_str(),
+            "--expect-json".as_ref(),
+            expect.as_os_str(),
+            "--json-out".as_ref(),
+            report.as_os_str(),
+        ],
+    );
+    assert!(ok, "check_mcap.py failed:\n{text}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(report["schemas"]["/motion"], "arbornav.MotionFrame");
+    let measured = report["rates"].as_array().unwrap();
+    assert_eq!(measured.len(), 8);
+    for r in measured {
+        let hz = r["mean_hz"].as_f64().unwrap();
+        assert!((hz - 50.0).abs() < 0.5, "{r}");
+        assert!(r["max_gap_s"].as_f64().unwrap() <= 0.0201, "{r}");
+    }
+
+    // The rate check can fail: 60 Hz is more than these frames give.
+    std::fs::write(
+        &expect,
+        serde_json::to_vec(&serde_json::json!({"rates": rates(60.0)})).unwrap(),
+    )
+    .unwrap();
+    let (ok, text) = run_checker(
+        &python,
+        &[
+            path.as_os_str(),
+            "--expect-json".as_ref(),
+            expect.as_os_str(),
+        ],
+    );
+    assert!(!ok, "a rate above the frames' must fail:\n{text}");
+    assert!(text.contains("rate of /scene"), "{text}");
+}

@@ -406,3 +406,166 @@ fn recorder_is_a_send_event_sink() {
     fn sink<T: EventSink + Send + 'static>() {}
     sink::<McapRecorder>();
 }
+
+/// Log times (ns) of `topic`'s messages, in file order.
+fn log_times(bytes: &[u8], topic: &str) -> Vec<u64> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| m.log_time)
+        .collect()
+}
+
+#[test]
+fn motion_frames_play_back_at_their_own_times_at_50_hz() {
+    let path = scratch("motion");
+    let trace = trace_with_motion();
+    let mut rec = McapRecorder::create(&path, &meta().with_executor("physics")).unwrap();
+    for e in &trace {
+        rec.on_event(e);
+    }
+    let stats = rec.finish().unwrap();
+    let counts = expected_counts(&trace);
+    assert_eq!(stats.messages, counts);
+    // 126 frames for each of the two primitives with motion (2.5 s at 50 Hz, both ends included).
+    assert_eq!(counts["/motion"], 252);
+    assert_eq!(
+        counts["/scene"],
+        expected_counts(&common::trace())["/scene"] + 252
+    );
+
+    // Read back: the same events, motion included, and the executor.
+    let ep = read_episode(&path).unwrap();
+    assert!(ep.notes.is_empty(), "{:?}", ep.notes);
+    assert_eq!(ep.events, trace);
+    assert_eq!(ep.meta.executor, "physics");
+    assert_eq!(ep.message_counts, counts);
+    let timeline = ep.timeline();
+    assert!(
+        timeline
+            .iter()
+            .any(|l| l.contains("motion of step 3: 126 frame(s) over 2.50 s (50 Hz)")),
+        "{timeline:#?}"
+    );
+
+    // During each primitive, /scene, /tf and /robot/pose come at >= 30 Hz (here 50 Hz), strictly
+    // increasing, from the primitive's start to its end.
+    let bytes = std::fs::read(&path).unwrap();
+    let spans = motion_spans(&trace);
+    assert_eq!(spans.len(), 2);
+    let motion_times = log_times(&bytes, "/motion");
+    for topic in ["/motion", "/scene", "/tf", "/robot/pose"] {
+        let times = log_times(&bytes, topic);
+        assert!(times.windows(2).all(|w| w[0] <= w[1]), "{topic} goes back");
+        for &(step, start, end) in &spans {
+            let (a, b) = ((start * 1e9).round() as u64, (end * 1e9).round() as u64);
+            let in_span = |t: &&u64| (a..=b).contains(*t);
+            let motion: Vec<u64> = motion_times.iter().filter(in_span).copied().collect();
+            assert!(
+                motion.windows(2).all(|w| w[0] < w[1]),
+                "step {step}: frame times not strictly increasing"
+            );
+            // The scene of the executed primitive shares the last frame's time; otherwise every
+            // message in the span is a frame's.
+            let mut during: Vec<u64> = times.iter().filter(in_span).copied().collect();
+            during.dedup();
+            assert_eq!(during, motion, "{topic} step {step}");
+            let first = *during.first().unwrap();
+            let last = *during.last().unwrap();
+            assert_eq!((first, last), (a, b), "{topic} step {step}");
+            let max_gap_s = during
+                .windows(2)
+                .map(|w| (w[1] - w[0]) as f64 / 1e9)
+                .fold(0.0, f64::max);
+            let hz = (during.len() - 1) as f64 / (end - start);
+            assert!(
+                max_gap_s <= 1.0 / 30.0 && hz >= 30.0,
+                "{topic} step {step}: {hz:.1} Hz, largest gap {max_gap_s:.4} s"
+            );
+            assert!((hz - 50.0).abs() < 0.5, "{topic} step {step}: {hz:.1} Hz");
+        }
+    }
+
+    // The scene moves with the frames: the robot drawn in the middle of the push is halfway.
+    let (_, start, end) = spans[1];
+    let mid = ((start + end) / 2.0 * 1e9).round() as u64;
+    let scene = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/scene" && m.log_time >= mid)
+        .map(|m| SceneUpdate::decode(&*m.data).unwrap())
+        .next()
+        .unwrap();
+    let x_of = |id: &str| {
+        scene
+            .entities
+            .iter()
+            .find(|e| e.id == id)
+            .and_then(|e| e.cubes.first())
+            .and_then(|c| c.pose.as_ref())
+            .and_then(|p| p.position.as_ref())
+            .map(|p| p.x)
+            .unwrap()
+    };
+    assert!((x_of("robot") - 2.0).abs() < 0.05, "{}", x_of("robot"));
+    assert!((x_of("body/red_box") - 2.875).abs() < 0.05);
+}
+
+#[test]
+fn motion_frames_out_of_order_or_before_the_event_are_not_recorded() {
+    let path = scratch("motion-odd");
+    let mut frames = motion_frames(2.0, 2.1, 50.0, (0.0, 0.1), (2.0, 2.0));
+    let good: Vec<_> = frames.clone();
+    let mut early = good[0].clone();
+    early.time_s = 1.5;
+    let mut nan = good[0].clone();
+    nan.time_s = f64::NAN;
+    frames.insert(0, early);
+    frames.insert(2, nan);
+    frames.insert(3, good[0].clone()); // same time again
+    frames.push(good[2].clone()); // back in time
+    let trace = vec![
+        TimedEvent {
+            time_s: 2.0,
+            event: EpisodeEvent::Log {
+                level: LogLevel::Info,
+                message: "before".into(),
+            },
+        },
+        TimedEvent {
+            time_s: 2.0,
+            event: EpisodeEvent::Motion { step: 1, frames },
+        },
+        // An empty motion records nothing but its timeline line.
+        TimedEvent {
+            time_s: 2.1,
+            event: EpisodeEvent::Motion {
+                step: 2,
+                frames: Vec::new(),
+            },
+        },
+    ];
+    let mut rec = McapRecorder::create(&path, &meta()).unwrap();
+    for e in &trace {
+        rec.on_event(e);
+    }
+    let stats = rec.finish().unwrap();
+    assert_eq!(stats.messages, expected_counts(&trace));
+    assert_eq!(stats.messages["/motion"], good.len() as u64);
+    assert_eq!(stats.messages["/log"], 3);
+    let ep = read_episode(&path).unwrap();
+    assert!(ep.notes.is_empty(), "{:?}", ep.notes);
+    assert_eq!(ep.events.len(), 2);
+    assert_eq!(
+        ep.events[1],
+        TimedEvent {
+            time_s: 2.0,
+            event: EpisodeEvent::Motion {
+                step: 1,
+                frames: good
+            },
+        }
+    );
+    assert_eq!(ep.meta.executor, "perfect");
+}

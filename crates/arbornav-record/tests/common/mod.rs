@@ -532,3 +532,79 @@ pub fn trace() -> Vec<TimedEvent> {
 pub fn expected_counts(trace: &[TimedEvent]) -> BTreeMap<String, u64> {
     arbornav_record::expected_message_counts(trace)
 }
+
+/// Frames of a physics executor's motion at `hz` over `[start_s, end_s]`: the robot walks from `from_x`
+/// to `to_x`, the red box from `red_from` to `red_to`.
+pub fn motion_frames(
+    start_s: f64,
+    end_s: f64,
+    hz: f64,
+    (from_x, to_x): (f64, f64),
+    (red_from, red_to): (f64, f64),
+) -> Vec<WorldSnapshot> {
+    let n = ((end_s - start_s) * hz).round() as usize;
+    (0..=n)
+        .map(|k| {
+            let a = k as f64 / n.max(1) as f64;
+            let t = if k == n {
+                end_s
+            } else {
+                start_s + k as f64 / hz
+            };
+            let x = from_x + (to_x - from_x) * a;
+            world(
+                t,
+                Vec3::new(x, 0.0, 0.2),
+                red_from + (red_to - red_from) * a,
+            )
+        })
+        .collect()
+}
+
+/// [`trace`] with the motion of a physics executor at 50 Hz for steps 1 (a walk) and 3 (a push): a
+/// `Motion` event just before each one's `Executed` event, stamped with the primitive's start.
+pub fn trace_with_motion() -> Vec<TimedEvent> {
+    let mut out = Vec::new();
+    for e in trace() {
+        if let EpisodeEvent::Executed { step, outcome, .. } = &e.event {
+            let start = e.time_s - outcome.duration_s;
+            let frames = match step {
+                1 => Some(motion_frames(start, e.time_s, 50.0, (0.0, 1.0), (2.0, 2.0))),
+                3 => Some(motion_frames(
+                    start,
+                    e.time_s,
+                    50.0,
+                    (1.0, 3.0),
+                    (2.0, 3.75),
+                )),
+                _ => None,
+            };
+            if let Some(frames) = frames {
+                out.push(TimedEvent {
+                    time_s: start,
+                    event: EpisodeEvent::Motion {
+                        step: *step,
+                        frames,
+                    },
+                });
+            }
+        }
+        out.push(e);
+    }
+    out
+}
+
+/// The primitive spans `(start_s, end_s)` of the motion events of a trace.
+pub fn motion_spans(trace: &[TimedEvent]) -> Vec<(u32, f64, f64)> {
+    trace
+        .iter()
+        .filter_map(|e| match &e.event {
+            EpisodeEvent::Motion { step, frames } => Some((
+                *step,
+                e.time_s,
+                frames.last().map_or(e.time_s, |f| f.time_s),
+            )),
+            _ => None,
+        })
+        .collect()
+}
