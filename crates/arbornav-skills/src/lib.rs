@@ -8,11 +8,13 @@
 //!   definition shared by training, loading and execution.
 //! - [`train::SkillVecEnv`]: randomized scenes of one skill, many at once, for a PPO trainer.
 mod error;
+mod executor;
 mod policy;
 mod skill;
 pub mod train;
 
 pub use error::SkillError;
+pub use executor::{PhysicsConfig, PhysicsEnv};
 pub use policy::{
     ActionSpec, Evaluation, ObservationSpec, Policy, PolicySet, SIDECAR_FORMAT, Sidecar,
 };

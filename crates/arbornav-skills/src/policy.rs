@@ -305,6 +305,16 @@ impl PolicySet {
         })
     }
 
+    /// The committed policies (`policies/` of the repository), or those of the folder named by the
+    /// `ARBORNAV_POLICIES` environment variable.
+    pub fn builtin() -> Result<Arc<PolicySet>, SkillError> {
+        let dir = match std::env::var_os("ARBORNAV_POLICIES") {
+            Some(d) => PathBuf::from(d),
+            None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../policies"),
+        };
+        Ok(Arc::new(Self::load_dir(&dir)?))
+    }
+
     /// The policy of a skill.
     pub fn get(&self, skill: SkillKind) -> &Policy {
         match skill {

@@ -1,0 +1,658 @@
+//! The physics executor: an [`Environment`] whose primitives are carried out by the skill policies in
+//! Rapier, closed loop, at [`CONTROL_HZ`] over [`PHYSICS_HZ`] physics.
+//!
+//! Each primitive is turned into skill goals the way a robot's mission layer would do it, from the robot's
+//! own map (the objects it has perceived, at the poses its close-range tracking gives):
+//!
+//! - `walk_to`: the target is resolved and a path is planned on the map (0.1 m grid of
+//!   [`arbornav_core::SceneModel`]); the walk policy follows a carrot 0.8 m ahead on it, avoiding what its
+//!   range rays see, and ends at the target pose.
+//! - `push_to`: the box's route (straight or L-shaped, from the same rules) is split into straight legs; for
+//!   each, the robot walks to the approach pose behind the box and the push policy pushes it to the leg's end.
+//! - `climb_onto`: the climb policy, from beside the object, until the robot stands on its top.
+//!
+//! A skill ends with success, or with the reason physics gave: an immovable box (no progress while the body
+//! pushes against it), stuck (no progress), fell (lower than the level it started on, when it should not
+//! be), left the feasible area, too high (the body could not step up), or timeout. A failed primitive leaves
+//! the world as the attempt left it. The planner sees only the task and the observations.
+
+use crate::skill::{SUBSTEPS, SkillGoal};
+use crate::train::command_of_action;
+use crate::{PHYSICS_HZ, PolicySet, SkillError};
+use arbornav_core::{
+    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
+    Primitive, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, WorldSnapshot,
+    point_in_polygon,
+};
+use arbornav_sim::{Locomotion, Perception, Scenario, VelocityCommand, World};
+use std::sync::Arc;
+
+/// Limits of the physics executor's skill monitoring.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhysicsConfig {
+    /// Rate of the motion frames kept for recording, hertz (at most the physics rate).
+    pub frame_hz: f64,
+    /// A skill that has not come 5 cm closer to done in this long is stuck, seconds.
+    pub stuck_after_s: f64,
+    /// A box that has not moved 3 cm while the body pushes against it for this long is immovable, seconds.
+    pub immovable_after_s: f64,
+    /// Carrot distance along a walking path, metres.
+    pub carrot_m: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            frame_hz: 50.0,
+            stuck_after_s: 4.0,
+            immovable_after_s: 2.0,
+            carrot_m: 0.8,
+        }
+    }
+}
+
+/// Why a skill stopped short.
+struct Failure {
+    reason: FailureReason,
+    detail: String,
+}
+
+fn failure(reason: FailureReason, detail: impl Into<String>) -> Failure {
+    Failure {
+        reason,
+        detail: detail.into(),
+    }
+}
+
+impl From<SkillError> for Failure {
+    fn from(e: SkillError) -> Self {
+        // A policy that cannot run leaves the robot where it is: to the planner, the skill is stuck.
+        failure(
+            FailureReason::Stuck,
+            format!("the skill could not run: {e}"),
+        )
+    }
+}
+
+/// The physics environment: ground truth in a Rapier [`World`] that integrates dynamics, the locomotion
+/// layer, egocentric [`Perception`], and the three skill policies.
+pub struct PhysicsEnv {
+    task: TaskSpec,
+    world: World,
+    loco: Locomotion,
+    perception: Perception,
+    policies: Arc<PolicySet>,
+    config: PhysicsConfig,
+    executed: u32,
+    time_s: f64,
+    motion: Vec<WorldSnapshot>,
+    steps_since_frame: u32,
+}
+
+impl PhysicsEnv {
+    /// A fresh episode of `scenario` (validated); `seed` picks the perception noise.
+    pub fn new(scenario: &Scenario, seed: u64, policies: Arc<PolicySet>) -> Self {
+        Self::with_config(scenario, seed, policies, PhysicsConfig::default())
+    }
+
+    pub fn with_config(
+        scenario: &Scenario,
+        seed: u64,
+        policies: Arc<PolicySet>,
+        config: PhysicsConfig,
+    ) -> Self {
+        Self {
+            task: scenario.task(),
+            world: World::new(scenario),
+            loco: Locomotion::default(),
+            perception: Perception::new(scenario, seed),
+            policies,
+            config,
+            executed: 0,
+            time_s: 0.0,
+            motion: Vec::new(),
+            steps_since_frame: 0,
+        }
+    }
+
+    /// The ground truth (read-only).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Simulated time since the start, seconds.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Primitives executed so far, failed ones included.
+    pub fn executed(&self) -> u32 {
+        self.executed
+    }
+
+    /// The robot's map: the objects it has perceived, at their tracked poses, with the movability it has
+    /// learned (unknown counts as movable: it has to try).
+    fn map(&self) -> SceneModel {
+        let objects = self
+            .world
+            .objects()
+            .filter(|o| self.perception.knows(&o.id))
+            .map(|o| match o.kind {
+                ObjectKind::Box => {
+                    let movable = self
+                        .perception
+                        .remembered(&o.id)
+                        .is_none_or(|m| m.movable != Movability::Immovable);
+                    ModelObject::new_box(o.id.clone(), o.position_m, o.size_m, movable)
+                }
+                ObjectKind::Platform => {
+                    ModelObject::new_platform(o.id.clone(), o.position_m, o.size_m)
+                }
+                ObjectKind::Wall => ModelObject::new_wall(o.id.clone(), o.footprint(), o.size_m.z),
+            })
+            .collect();
+        SceneModel::new(
+            self.task.area.clone(),
+            self.task.bounds,
+            self.task.robot.clone(),
+            self.world.robot().clone(),
+            objects,
+        )
+    }
+
+    /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns whether
+    /// the body was blocked in any of them.
+    fn control_step(&mut self, skill: SkillKind, goal: &SkillGoal) -> Result<bool, SkillError> {
+        let obs = goal.observe(&self.world, &self.loco)?;
+        let action = self.policies.get(skill).act(&obs)?;
+        let cmd = command_of_action(&action);
+        Ok(self.physics_steps(cmd, SUBSTEPS))
+    }
+
+    fn physics_steps(&mut self, cmd: VelocityCommand, n: u32) -> bool {
+        let dt = 1.0 / PHYSICS_HZ;
+        let every = (PHYSICS_HZ / self.config.frame_hz.clamp(1.0, PHYSICS_HZ)).round() as u32;
+        let mut blocked = false;
+        for _ in 0..n {
+            blocked |= self.world.step_robot(&mut self.loco, cmd, dt).blocked;
+            self.time_s += dt;
+            self.steps_since_frame += 1;
+            if self.steps_since_frame >= every.max(1) {
+                self.steps_since_frame = 0;
+                self.motion.push(self.world.snapshot(self.time_s));
+            }
+        }
+        blocked
+    }
+
+    /// Brings the body to rest within the acceleration limits (at most half a second).
+    fn settle(&mut self) {
+        for _ in 0..25 {
+            let v = self.loco.velocity;
+            if v.forward_m_s.abs() + v.lateral_m_s.abs() + v.yaw_rate_rad_s.abs() < 1e-3 {
+                break;
+            }
+            self.physics_steps(VelocityCommand::default(), 1);
+        }
+        self.loco.halt();
+    }
+
+    /// Checks the things a skill must end on: still inside the area, not below its level.
+    fn check_safety(&self, level_z: f64) -> Result<(), Failure> {
+        let r = self.world.robot();
+        if !point_in_polygon(r.position_m.xy(), &self.task.area) {
+            return Err(failure(
+                FailureReason::OutsideArea,
+                format!(
+                    "the robot left the feasible area at ({:.2}, {:.2})",
+                    r.position_m.x, r.position_m.y
+                ),
+            ));
+        }
+        if r.position_m.z < level_z - 0.1 {
+            return Err(failure(
+                FailureReason::Fell,
+                format!(
+                    "the robot fell from {:.2} m to {:.2} m",
+                    level_z, r.position_m.z
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Walks along `path` to its end, facing `yaw_rad` there.
+    fn follow(&mut self, path: &[Vec2], yaw_rad: f64, what: &str) -> Result<(), Failure> {
+        let Some(&end) = path.last() else {
+            return Ok(());
+        };
+        let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+        let timeout_s = length / 0.3 + 10.0;
+        let level_z = self.world.robot().position_m.z;
+        let final_goal = SkillGoal::Walk {
+            target: end,
+            yaw_rad,
+        };
+        let start_s = self.time_s;
+        let mut best = f64::INFINITY;
+        let mut best_at = self.time_s;
+        let mut seg = 0usize;
+        loop {
+            if final_goal.reached(&self.world)? {
+                return Ok(());
+            }
+            self.check_safety(level_z)?;
+            let here = self.world.robot().position_m.xy();
+            let (carrot, carrot_yaw, remaining) =
+                carrot_on(path, &mut seg, here, self.config.carrot_m);
+            let goal = if carrot.distance(end) < 1e-6 {
+                final_goal.clone()
+            } else {
+                SkillGoal::Walk {
+                    target: carrot,
+                    yaw_rad: carrot_yaw,
+                }
+            };
+            let d = remaining + here.distance(carrot).min(self.config.carrot_m);
+            if d < best - 0.05 {
+                best = d;
+                best_at = self.time_s;
+            }
+            if self.time_s - best_at > self.config.stuck_after_s {
+                self.meet_unseen_near_robot();
+                return Err(failure(
+                    FailureReason::Stuck,
+                    format!(
+                        "the robot got stuck {:.2} m short of {what} (no progress for {:.0} s)",
+                        here.distance(end),
+                        self.config.stuck_after_s
+                    ),
+                ));
+            }
+            if self.time_s - start_s > timeout_s {
+                return Err(failure(
+                    FailureReason::Timeout,
+                    format!("the robot did not reach {what} within {timeout_s:.0} s"),
+                ));
+            }
+            self.control_step(SkillKind::WalkTo, &goal)?;
+        }
+    }
+
+    fn walk(&mut self, primitive: &Primitive) -> Result<String, Failure> {
+        let map = self.map();
+        let effect = map
+            .check(primitive)
+            .map_err(|e| failure(e.reason, e.detail))?;
+        let here = self.world.robot().position_m.xy();
+        let end = effect.robot.position_m.xy();
+        let path = map.walk_path(here, end).unwrap_or_else(|| vec![here, end]);
+        let what = match primitive.target() {
+            Some(t) => t.to_string(),
+            None => "the target".to_string(),
+        };
+        self.follow(&path, effect.robot.yaw_rad, &what)?;
+        let p = self.world.robot().position_m;
+        Ok(format!("walked to ({:.2}, {:.2})", p.x, p.y))
+    }
+
+    fn push(&mut self, primitive: &Primitive) -> Result<String, Failure> {
+        let Primitive::PushTo { object, .. } = primitive else {
+            return Err(failure(FailureReason::InvalidTarget, "not a push"));
+        };
+        let map = self.map();
+        let effect = map
+            .check(primitive)
+            .map_err(|e| failure(e.reason, e.detail))?;
+        let leg_ends: Vec<Vec2> = effect.box_path.iter().skip(1).copied().collect();
+        let start = self.box_position(object)?;
+        for to in &leg_ends {
+            // Each leg starts where the box is now (within the push tolerance of the planned corner).
+            let from = self.box_position(object)?;
+            let dir = match (*to - from).normalized() {
+                Some(u) => u,
+                None => continue,
+            };
+            self.push_leg(object, *to, dir)?;
+        }
+        let end = self.box_position(object)?;
+        self.perception
+            .note_pushed(object, end - start, &self.world);
+        self.perception
+            .learn_movability(object, Movability::Movable);
+        Ok(format!(
+            "{object} moved {:.2} m to ({:.2}, {:.2})",
+            end.distance(start),
+            end.x,
+            end.y
+        ))
+    }
+
+    fn box_position(&self, id: &ObjectId) -> Result<Vec2, Failure> {
+        self.world
+            .object(id)
+            .map(|o| o.position_m)
+            .ok_or_else(|| failure(FailureReason::UnknownObject, format!("no object `{id}`")))
+    }
+
+    /// Walks behind the box and pushes it along `dir` to `to`.
+    fn push_leg(&mut self, object: &ObjectId, to: Vec2, dir: Vec2) -> Result<(), Failure> {
+        let (size, at) = match self.world.object(object) {
+            Some(o) => (o.size_m, o.position_m),
+            None => {
+                return Err(failure(
+                    FailureReason::UnknownObject,
+                    format!("no `{object}`"),
+                ));
+            }
+        };
+        let half_along = (dir.x.abs() * size.x + dir.y.abs() * size.y) / 2.0;
+        let approach = at - dir * (half_along + self.task.robot.length_m / 2.0 + 0.15);
+        let yaw = dir.y.atan2(dir.x);
+        let side = arbornav_core::Side::ALL
+            .iter()
+            .copied()
+            .max_by(|a, b| {
+                (dir * -1.0)
+                    .dot(a.normal())
+                    .total_cmp(&(dir * -1.0).dot(b.normal()))
+            })
+            .unwrap_or(arbornav_core::Side::West);
+        let here = self.world.robot().position_m.xy();
+        let path = self.map().walk_path(here, approach).ok_or_else(|| {
+            failure(
+                FailureReason::Unreachable,
+                format!("no path to the {side} side of {object}, where the push starts"),
+            )
+        })?;
+        let what = format!("the {side} side of {object}");
+        self.follow(&path, yaw, &what)?;
+        // Push.
+        let goal = SkillGoal::Push {
+            object: object.clone(),
+            target: to,
+        };
+        let leg_m = at.distance(to);
+        let timeout_s = leg_m / 0.1 + 8.0;
+        let start_s = self.time_s;
+        let mut best = f64::INFINITY;
+        let mut best_at = self.time_s;
+        let mut contact_s = 0.0;
+        let mut moved_since_contact = at;
+        let level_z = self.world.robot().position_m.z;
+        loop {
+            if goal.reached(&self.world)? {
+                return Ok(());
+            }
+            self.check_safety(level_z)?;
+            let b = self.box_position(object)?;
+            let d = b.distance(to);
+            if d < best - 0.05 {
+                best = d;
+                best_at = self.time_s;
+            }
+            let blocked = self.control_step(SkillKind::PushTo, &goal)?;
+            let here = self.world.robot().position_m.xy();
+            let touching = self.world.object(object).is_some_and(|o| {
+                o.footprint().distance_to_point(here) < self.task.robot.length_m / 2.0 + 0.08
+            });
+            let b_now = self.box_position(object)?;
+            if blocked && touching {
+                contact_s += 1.0 / crate::CONTROL_HZ;
+            }
+            if b_now.distance(moved_since_contact) > 0.03 {
+                moved_since_contact = b_now;
+                contact_s = 0.0;
+            }
+            if contact_s >= self.config.immovable_after_s {
+                self.perception
+                    .learn_movability(object, Movability::Immovable);
+                return Err(failure(
+                    FailureReason::Immovable,
+                    format!(
+                        "pushed {object} {} from its {side} side for {:.0} s but it did not move: it is immovable",
+                        compass(dir),
+                        self.config.immovable_after_s
+                    ),
+                ));
+            }
+            if self.time_s - best_at > self.config.stuck_after_s {
+                self.meet_unseen_near_robot();
+                return Err(failure(
+                    FailureReason::Stuck,
+                    format!(
+                        "{object} stopped {:.2} m short of its target (no progress for {:.0} s)",
+                        d, self.config.stuck_after_s
+                    ),
+                ));
+            }
+            if self.time_s - start_s > timeout_s {
+                return Err(failure(
+                    FailureReason::Timeout,
+                    format!("{object} did not reach its target within {timeout_s:.0} s"),
+                ));
+            }
+        }
+    }
+
+    fn climb(&mut self, primitive: &Primitive) -> Result<String, Failure> {
+        let Primitive::ClimbOnto { object } = primitive else {
+            return Err(failure(FailureReason::InvalidTarget, "not a climb"));
+        };
+        // The rules refuse what a controller would refuse at once (not beside it, no room on top, a wall);
+        // whether the body can step up is left to physics.
+        if let Err(e) = self.map().check(primitive)
+            && e.reason != FailureReason::TooHigh
+        {
+            return Err(failure(e.reason, e.detail));
+        }
+        let goal = SkillGoal::Climb {
+            object: object.clone(),
+        };
+        let start_z = self.world.robot().position_m.z;
+        let start_s = self.time_s;
+        let timeout_s = 15.0;
+        let mut best = f64::INFINITY;
+        let mut best_at = self.time_s;
+        loop {
+            if goal.reached(&self.world)? {
+                let top = self.world.object(object).map_or(0.0, |o| o.top_m());
+                return Ok(format!("climbed onto {object} ({top:.2} m)"));
+            }
+            self.check_safety(start_z)?;
+            let d = goal.distance(&self.world)?;
+            if d < best - 0.05 {
+                best = d;
+                best_at = self.time_s;
+            }
+            let stalled = self.time_s - best_at > self.config.stuck_after_s;
+            if stalled || self.time_s - start_s > timeout_s {
+                let r = self.world.robot();
+                let top = self.world.object(object).map_or(0.0, |o| o.top_m());
+                let rise = top - r.position_m.z;
+                if r.standing_on.as_ref() != Some(object) && rise > self.loco.limits.max_step_m {
+                    return Err(failure(
+                        FailureReason::TooHigh,
+                        format!(
+                            "could not step up onto {object}: its top is {rise:.2} m above the robot's feet, more than it can climb"
+                        ),
+                    ));
+                }
+                return Err(if stalled {
+                    failure(
+                        FailureReason::Stuck,
+                        format!("the robot got stuck climbing onto {object}"),
+                    )
+                } else {
+                    failure(
+                        FailureReason::Timeout,
+                        format!("the robot did not get onto {object} within {timeout_s:.0} s"),
+                    )
+                });
+            }
+            self.control_step(SkillKind::ClimbOnto, &goal)?;
+        }
+    }
+
+    /// An object the robot has not seen that is within reach of its body now (what stopped it) is met:
+    /// in memory from the next observation on.
+    fn meet_unseen_near_robot(&mut self) {
+        let here = self.world.robot().position_m.xy();
+        let reach = self.task.robot.length_m / 2.0 + 0.3;
+        let met: Vec<ObjectId> = self
+            .world
+            .objects()
+            .filter(|o| !self.perception.knows(&o.id))
+            .filter(|o| o.footprint().distance_to_point(here) < reach)
+            .map(|o| o.id.clone())
+            .collect();
+        for id in met {
+            self.perception
+                .encounter(&id, &self.world, self.executed.saturating_add(1));
+        }
+    }
+
+    fn run(&mut self, primitive: &Primitive) -> SkillOutcome {
+        for id in primitive.objects() {
+            if !self.perception.knows(id) {
+                return SkillOutcome::failed(
+                    FailureReason::UnknownObject,
+                    format!("the robot has not seen any object called `{id}`"),
+                    0.0,
+                );
+            }
+        }
+        let start_s = self.time_s;
+        let result = match primitive {
+            Primitive::WalkTo { .. } => self.walk(primitive),
+            Primitive::PushTo { .. } => self.push(primitive),
+            Primitive::ClimbOnto { .. } => self.climb(primitive),
+        };
+        self.settle();
+        let duration_s = self.time_s - start_s;
+        match result {
+            Ok(detail) => SkillOutcome::succeeded(detail, duration_s),
+            Err(f) => SkillOutcome::failed(f.reason, f.detail, duration_s),
+        }
+    }
+}
+
+/// The point `ahead_m` along `path` past the point of the path nearest to `here` (searching from segment
+/// `seg` on, which advances), its heading, and the path length left after it.
+fn carrot_on(path: &[Vec2], seg: &mut usize, here: Vec2, ahead_m: f64) -> (Vec2, f64, f64) {
+    let n = path.len();
+    let last = path.last().copied().unwrap_or(here);
+    if n < 2 {
+        return (last, 0.0, 0.0);
+    }
+    // Nearest point on the path from the current segment on (a few segments ahead at most).
+    let mut best = (f64::INFINITY, *seg, 0.0);
+    for k in *seg..(n - 1).min(*seg + 30) {
+        let (a, b) = (path[k], path[k + 1]);
+        let ab = b - a;
+        let l2 = ab.dot(ab);
+        let t = if l2 > 0.0 {
+            ((here - a).dot(ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let p = a + ab * t;
+        let d = p.distance(here);
+        if d < best.0 {
+            best = (d, k, t);
+        }
+    }
+    *seg = best.1;
+    let (mut k, t) = (best.1, best.2);
+    let mut at = path[k] + (path[k + 1] - path[k]) * t;
+    let mut left = ahead_m;
+    loop {
+        let next = path[k + 1];
+        let d = at.distance(next);
+        if d >= left {
+            let u = (next - at).normalized().unwrap_or(Vec2::new(1.0, 0.0));
+            let carrot = at + u * left;
+            let rest: f64 = carrot.distance(next)
+                + path[k + 1..]
+                    .windows(2)
+                    .map(|w| w[0].distance(w[1]))
+                    .sum::<f64>();
+            return (carrot, u.y.atan2(u.x), rest);
+        }
+        left -= d;
+        at = next;
+        k += 1;
+        if k + 1 >= n {
+            let u = (path[n - 1] - path[n - 2])
+                .normalized()
+                .unwrap_or(Vec2::new(1.0, 0.0));
+            return (last, u.y.atan2(u.x), 0.0);
+        }
+    }
+}
+
+fn compass(u: Vec2) -> &'static str {
+    if u.x.abs() >= u.y.abs() {
+        if u.x >= 0.0 { "east" } else { "west" }
+    } else if u.y >= 0.0 {
+        "north"
+    } else {
+        "south"
+    }
+}
+
+impl Environment for PhysicsEnv {
+    fn task(&self) -> &TaskSpec {
+        &self.task
+    }
+
+    fn observe(&mut self) -> Observation {
+        self.perception
+            .observe(&self.world, self.executed, self.time_s)
+    }
+
+    fn execute(&mut self, primitive: &Primitive) -> SkillOutcome {
+        self.motion.clear();
+        let outcome = self.run(primitive);
+        self.executed = self.executed.saturating_add(1);
+        outcome
+    }
+
+    fn goal_reached(&self) -> bool {
+        self.world.robot().standing_on.as_ref() == Some(&self.task.goal_object)
+    }
+
+    fn snapshot(&self) -> Option<WorldSnapshot> {
+        Some(self.world.snapshot(self.time_s))
+    }
+
+    fn take_motion(&mut self) -> Vec<WorldSnapshot> {
+        std::mem::take(&mut self.motion)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn carrot_moves_along_the_path() {
+        let path = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 2.0),
+        ];
+        let mut seg = 0;
+        let (c, yaw, rest) = carrot_on(&path, &mut seg, Vec2::new(0.5, 0.1), 0.8);
+        assert!(
+            (c.x - 1.0).abs() < 1e-9 && (c.y - 0.3).abs() < 1e-9,
+            "{c:?}"
+        );
+        assert!((yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+        assert!((rest - 1.7).abs() < 1e-9);
+        assert_eq!(seg, 0);
+        let (c, _, rest) = carrot_on(&path, &mut seg, Vec2::new(1.0, 1.9), 0.8);
+        assert_eq!((c, rest), (Vec2::new(1.0, 2.0), 0.0));
+        assert_eq!(seg, 1);
+    }
+}
