@@ -7,7 +7,7 @@
 //! rewards, whatever the number of threads of the trainer.
 
 use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, max_episode_steps};
-use crate::{ACTION_SCALE, PHYSICS_HZ, SkillError};
+use crate::{ACTION_SCALE, PHYSICS_HZ, Policy, SkillError};
 use arbornav_core::{ObjectId, ObjectKind, RobotState, SkillKind, Vec2, Vec3};
 use arbornav_sim::{Locomotion, ObjectSpec, Scenario, StartPose, VelocityCommand, World};
 use rand::{RngExt, SeedableRng};
@@ -159,6 +159,33 @@ impl SkillVecEnv {
         }
         Ok(batch)
     }
+}
+
+/// Success of a policy over the first episode of each of `episodes` randomized environments of its skill
+/// drawn with `seed`: (successes, episodes). Deterministic.
+pub fn evaluate(policy: &Policy, episodes: usize, seed: u64) -> Result<(usize, usize), SkillError> {
+    let mut env = SkillVecEnv::new(policy.skill(), episodes, seed)?;
+    let dim = env.obs_dim();
+    let mut obs = env.reset()?;
+    let mut outcome: Vec<Option<bool>> = vec![None; episodes];
+    for _ in 0..env.max_episode_steps() {
+        let mut actions = Vec::with_capacity(episodes * 3);
+        for o in obs.chunks_exact(dim) {
+            actions.extend(policy.act(o)?);
+        }
+        let b = env.step(&actions)?;
+        for (k, slot) in outcome.iter_mut().enumerate() {
+            if slot.is_none() && (b.terminated[k] || b.truncated[k]) {
+                *slot = Some(b.success[k]);
+            }
+        }
+        if outcome.iter().all(Option::is_some) {
+            break;
+        }
+        obs = b.obs;
+    }
+    let successes = outcome.iter().filter(|o| **o == Some(true)).count();
+    Ok((successes, episodes))
 }
 
 /// The velocity command of a policy action: clipped to [-1, 1] (non-finite values read as 0), scaled.

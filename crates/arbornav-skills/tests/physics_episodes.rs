@@ -1,0 +1,104 @@
+//! The physics executor: the full method with the offline backend reaches the platform of S1-S4 with the
+//! trained policies in Rapier, and pushing S1's immovable blue box fails with the right reason in time.
+
+use arbornav_core::{Environment, FailureReason, Primitive, SkillOutcome, Target};
+use arbornav_planner::{EpisodeEvent, Method, OfflineModel, Planner, VecSink};
+use arbornav_sim::Scenario;
+use arbornav_skills::{PhysicsEnv, PolicySet};
+use std::sync::Arc;
+
+fn policies() -> Arc<PolicySet> {
+    PolicySet::builtin().expect("committed policies load")
+}
+
+async fn full_method(name: &str, seed: u64) -> (bool, Vec<(Primitive, SkillOutcome)>, usize) {
+    let scenario = Scenario::builtin(name).expect("builtin");
+    let mut env = PhysicsEnv::new(&scenario, seed, policies());
+    let planner = Planner::builder()
+        .method(Method::Tree)
+        .model(Arc::new(OfflineModel::new()))
+        .seed(seed)
+        .build()
+        .expect("planner");
+    let mut sink = VecSink::default();
+    let summary = planner
+        .run_episode(&mut env, &mut sink)
+        .await
+        .expect("episode runs");
+    let mut executed = Vec::new();
+    let mut frames = 0;
+    for e in &sink.0 {
+        match &e.event {
+            EpisodeEvent::Executed {
+                primitive, outcome, ..
+            } => executed.push((primitive.clone(), outcome.clone())),
+            EpisodeEvent::Motion { frames: f, .. } => frames += f.len(),
+            _ => {}
+        }
+    }
+    (summary.success && env.goal_reached(), executed, frames)
+}
+
+fn show(executed: &[(Primitive, SkillOutcome)]) -> String {
+    executed
+        .iter()
+        .map(|(p, o)| match o.failure {
+            None => format!("{p} ok ({:.1} s)", o.duration_s),
+            Some(f) => format!("{p} FAILED {f}: {}", o.detail),
+        })
+        .collect::<Vec<_>>()
+        .join("\n  ")
+}
+
+async fn check(name: &str) {
+    let (success, executed, frames) = full_method(name, 0).await;
+    assert!(success, "{name}: the full method did not reach the platform:\n  {}", show(&executed));
+    let sim_s: f64 = executed.iter().map(|(_, o)| o.duration_s).sum();
+    // Motion frames at 50 Hz over every primitive's run.
+    assert!(
+        frames as f64 >= 30.0 * sim_s,
+        "{name}: {frames} frames for {sim_s:.1} s of motion"
+    );
+    eprintln!("{name}: {} primitives, {sim_s:.1} s simulated\n  {}", executed.len(), show(&executed));
+}
+
+#[tokio::test]
+async fn full_method_reaches_the_platform_of_s1_in_physics() {
+    check("S1").await;
+}
+
+#[tokio::test]
+async fn full_method_reaches_the_platform_of_s2_in_physics() {
+    check("S2").await;
+}
+
+#[tokio::test]
+async fn full_method_reaches_the_platform_of_s3_in_physics() {
+    check("S3").await;
+}
+
+#[tokio::test]
+async fn full_method_reaches_the_platform_of_s4_in_physics() {
+    check("S4").await;
+}
+
+#[test]
+fn pushing_the_immovable_blue_box_of_s1_fails_as_immovable_in_time() {
+    let scenario = Scenario::builtin("S1").expect("builtin");
+    let mut env = PhysicsEnv::new(&scenario, 0, policies());
+    env.observe();
+    let blue = env.world().object(&"blue_box".into()).expect("blue").position_m;
+    let out = env.execute(&Primitive::push_to("blue_box", Target::point(blue.x + 1.2, blue.y)));
+    assert_eq!(out.failure, Some(FailureReason::Immovable), "{out:?}");
+    assert!(out.detail.contains("blue_box") && out.detail.contains("immovable"), "{}", out.detail);
+    // The walk to the box's west side (about 3.5 m) plus the 2 s pushing window, well inside the
+    // push timeout; the box has not moved.
+    assert!(out.duration_s < 25.0, "took {} s", out.duration_s);
+    let after = env.world().object(&"blue_box".into()).expect("blue").position_m;
+    assert!(after.distance(blue) < 1e-6);
+    let obs = env.observe();
+    assert_eq!(
+        obs.object(&"blue_box".into()).map(|o| o.movable),
+        Some(arbornav_core::Movability::Immovable)
+    );
+}
