@@ -19,7 +19,7 @@ use crate::roles::{
 use crate::tree::{Aggregator, BackupParams, PrimitiveTree};
 use arbornav_core::{
     Environment, FailureReason, Movability, NodeId, ObjectId, Observation, Primitive, SkillKind,
-    SkillOutcome, TaskSpec,
+    SkillOutcome, TaskSpec, WorldSnapshot,
 };
 use arbornav_llm::{ChatModel, ChatRequest, ChatResponse, CostLedger, LlmError, Message, Pricing};
 use serde::{Deserialize, Serialize};
@@ -598,10 +598,36 @@ impl Episode<'_, '_> {
             .and_then(|n| n.primitive.clone())
             .ok_or(PlannerError::UnknownNode(id))?;
         let from = self.tree.current();
+        let started_s = self.time_s;
         let outcome = env.execute(&primitive);
+        let motion = env.take_motion();
         self.executed += 1;
         if outcome.duration_s.is_finite() && outcome.duration_s > 0.0 {
             self.time_s += outcome.duration_s;
+        }
+        if !motion.is_empty() {
+            let sampled = motion.len();
+            let frames = frames_within(motion, started_s, self.time_s);
+            let kept = frames.len();
+            if kept > 0 {
+                let step = self.executed;
+                self.sink.on_event(&TimedEvent {
+                    time_s: started_s,
+                    event: EpisodeEvent::Motion { step, frames },
+                });
+            }
+            if kept < sampled {
+                self.log(
+                    LogLevel::Warning,
+                    format!(
+                        "step {}: {} of {sampled} motion frame(s) dropped (time not finite, not \
+                         increasing, or outside {started_s:.3}-{:.3} s)",
+                        self.executed,
+                        sampled - kept,
+                        self.time_s
+                    ),
+                );
+            }
         }
         if let Primitive::PushTo { object, .. } = &primitive {
             match outcome.failure {
@@ -640,6 +666,24 @@ impl Episode<'_, '_> {
         self.snapshot(&reason);
         Ok(outcome)
     }
+}
+
+/// Frames whose simulated time lies within `[start_s, end_s]` (a microsecond of rounding allowed, then
+/// clamped), strictly increasing, in their order; the others are dropped.
+fn frames_within(frames: Vec<WorldSnapshot>, start_s: f64, end_s: f64) -> Vec<WorldSnapshot> {
+    const SLACK_S: f64 = 1e-6;
+    let mut kept: Vec<WorldSnapshot> = Vec::with_capacity(frames.len());
+    for mut f in frames {
+        if !f.time_s.is_finite() || f.time_s < start_s - SLACK_S || f.time_s > end_s + SLACK_S {
+            continue;
+        }
+        f.time_s = f.time_s.clamp(start_s, end_s);
+        if kept.last().is_some_and(|last| f.time_s <= last.time_s) {
+            continue;
+        }
+        kept.push(f);
+    }
+    kept
 }
 
 fn empty_observation() -> Observation {
