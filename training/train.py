@@ -43,9 +43,9 @@ POLICY_FORMAT = "arbornav-policy/1"
 
 # Per-skill defaults: the settings the committed policies were trained with (training/README.md).
 DEFAULTS = {
-    "walk_to": {"steps": 3_000_000, "num_envs": 128},
-    "push_to": {"steps": 3_000_000, "num_envs": 128},
-    "climb_onto": {"steps": 3_000_000, "num_envs": 128},
+    "walk_to": {"steps": 1_500_000, "num_envs": 128},
+    "push_to": {"steps": 2_000_000, "num_envs": 128},
+    "climb_onto": {"steps": 600_000, "num_envs": 128},
 }
 
 
@@ -66,6 +66,7 @@ class ArbornavVecEnv(VecEnv):
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
         self._obs = torch.from_numpy(self.env.reset())
         self.env_steps = 0
+        self.panics: list[dict] = []
         # Finished-episode statistics since the last `take_stats()`.
         self._return = np.zeros(self.num_envs, dtype=np.float64)
         self._stats = {"episodes": 0, "successes": 0, "return_sum": 0.0, "length_sum": 0}
@@ -76,7 +77,12 @@ class ArbornavVecEnv(VecEnv):
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         # The Rust side clips to [-1, 1]; clipping here too keeps the sampled Gaussian tails out of the env.
         act = actions.detach().clamp(-1.0, 1.0).numpy().astype(np.float32, copy=False)
-        obs, reward, terminated, truncated, success = self.env.step(act)
+        try:
+            obs, reward, terminated, truncated, success = self.env.step(act)
+        except RuntimeError as err:
+            if "panicked" not in str(err):
+                raise
+            return self._recover(err)
         self.env_steps += self.num_envs
         self.episode_length_buf += 1
         done = terminated | truncated
@@ -95,6 +101,24 @@ class ArbornavVecEnv(VecEnv):
             self.get_observations(),
             torch.from_numpy(reward),
             torch.from_numpy(done).long(),
+            extras,
+        )
+
+    def _recover(self, err: RuntimeError) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """A simulator panic (a Rust bug: see training/README.md): restart every episode and report all of
+        them as cut off by time, so PPO bootstraps their values instead of learning from the crash. Counted
+        in the sidecar (`training.simulator_panics`); these episodes are left out of the statistics."""
+        self.panics.append({"env_steps": self.env_steps, "error": str(err)[:300]})
+        print(f"[{self.cfg['skill']}] simulator panic at {self.env_steps} env steps, all episodes restarted: {err}", flush=True)
+        self._obs = torch.from_numpy(self.env.reset())
+        self.env_steps += self.num_envs
+        self.episode_length_buf[:] = 0
+        self._return[:] = 0.0
+        extras = {"time_outs": torch.ones(self.num_envs)}
+        return (
+            self.get_observations(),
+            torch.zeros(self.num_envs),
+            torch.ones(self.num_envs, dtype=torch.long),
             extras,
         )
 
@@ -159,7 +183,17 @@ def deterministic_actor(runner: OnPolicyRunner) -> torch.nn.Module:
     return module
 
 
-def evaluate(actor: torch.nn.Module, skill: str, episodes: int, seed: int) -> dict:
+def torch_act(actor: torch.nn.Module):
+    """The torch actor as a batch function: float32 (n, obs_dim) -> clipped actions (n, 3)."""
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return actor(torch.from_numpy(obs)).clamp(-1.0, 1.0).numpy()
+
+    return act
+
+
+def evaluate(act_fn, skill: str, episodes: int, seed: int) -> dict:
     """Deterministic evaluation: `episodes` environments, the first episode of each, mean action clipped.
 
     One environment per episode (rather than the first N episodes to end) so that short episodes are not
@@ -170,23 +204,32 @@ def evaluate(actor: torch.nn.Module, skill: str, episodes: int, seed: int) -> di
     finished = np.zeros(episodes, dtype=bool)
     succeeded = np.zeros(episodes, dtype=bool)
     lengths = np.zeros(episodes, dtype=np.int64)
+    panics: list[dict] = []
     steps = 0
-    with torch.inference_mode():
-        while not finished.all():
-            act = actor(torch.from_numpy(obs)).clamp(-1.0, 1.0).numpy()
+    while not finished.all():
+        act = act_fn(obs)
+        try:
             obs, _reward, terminated, truncated, success = env.step(act)
-            steps += 1
-            ended = (terminated | truncated) & ~finished
-            succeeded[ended] = success[ended]
-            lengths[ended] = steps
-            finished |= ended
-            if steps > 10 * env.max_episode_steps:
-                raise RuntimeError(f"evaluation of {skill}: episodes did not end after {steps} steps")
+        except RuntimeError as err:
+            if "panicked" not in str(err):
+                raise
+            # A simulator panic (a Rust bug): the unfinished episodes count as failures.
+            panics.append({"step": steps, "unfinished": int((~finished).sum()), "error": str(err)[:300]})
+            print(f"[{skill}] evaluation: simulator panic at step {steps}, {int((~finished).sum())} unfinished episodes count as failures", flush=True)
+            break
+        steps += 1
+        ended = (terminated | truncated) & ~finished
+        succeeded[ended] = success[ended]
+        lengths[ended] = steps
+        finished |= ended
+        if steps > 10 * env.max_episode_steps:
+            raise RuntimeError(f"evaluation of {skill}: episodes did not end after {steps} steps")
     return {
         "episodes": episodes,
         "success_rate": float(succeeded.mean()),
         "seed": seed,
-        "mean_length_steps": float(lengths.mean()),
+        "mean_length_steps": float(lengths[finished].mean()) if finished.any() else 0.0,
+        "simulator_panics": panics,
     }
 
 
@@ -246,6 +289,20 @@ def machine() -> str:
     except (OSError, subprocess.CalledProcessError):
         pass
     return f"{os.cpu_count()} vCPU {model}, {platform.system()} {platform.machine()}, 1 torch thread"
+
+
+def source_revision() -> str:
+    """The git commit of the simulator sources the binding was built from, and whether they had changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", "crates/arbornav-core/src", "crates/arbornav-sim/src", "crates/arbornav-skills/src", "crates/arbornav-py/src"],
+            cwd=root, capture_output=True, text=True, check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit + (" with uncommitted simulator changes" if dirty else "")
 
 
 def layout_names(layout: dict) -> list[str]:
@@ -317,7 +374,7 @@ def main() -> int:
     wall_s = time.perf_counter() - start
 
     actor = deterministic_actor(runner)
-    evaluation = evaluate(actor, args.skill, args.eval_episodes, args.eval_seed)
+    evaluation = evaluate(torch_act(actor), args.skill, args.eval_episodes, args.eval_seed)
     print(f"[{args.skill}] evaluation: {json.dumps(evaluation)}", flush=True)
 
     sample_env = arbornav_py.SkillVecEnv(args.skill, 32, args.eval_seed + 1)
@@ -353,6 +410,7 @@ def main() -> int:
                 "onnx": metadata.version("onnx"),
                 "rsl-rl-lib": metadata.version("rsl-rl-lib"),
                 "arbornav": arbornav_py.__version__,
+                "source": source_revision(),
             },
             "hyperparameters": {
                 "rollout_steps_per_env": args.rollout,
@@ -363,6 +421,7 @@ def main() -> int:
                 "algorithm": {k: v for k, v in cfg["algorithm"].items() if k != "class_name"},
             },
             "export": export,
+            "simulator_panics": env.panics,
             "curve": history,
         },
         "evaluation": {
@@ -371,9 +430,18 @@ def main() -> int:
             "seed": evaluation["seed"],
             "policy": "torch actor in eval mode, deterministic mean action clipped to [-1, 1]",
             "mean_length_steps": evaluation["mean_length_steps"],
+            "simulator_panics": len(evaluation["simulator_panics"]),
         },
     }
     sidecar_path = args.out / f"{args.skill}.json"
+    sidecar_path.write_text(json.dumps(sidecar, indent=2) + "\n")
+
+    # The files as the Rust runtime loads them (sidecar checks + tract), evaluated on the same episodes.
+    tract_policy = arbornav_py.TractPolicy(str(args.out), args.skill)
+    tract_eval = evaluate(tract_policy.act, args.skill, args.eval_episodes, args.eval_seed)
+    print(f"[{args.skill}] evaluation with tract: {json.dumps(tract_eval)}", flush=True)
+    sidecar["evaluation"]["tract_success_rate"] = tract_eval["success_rate"]
+    sidecar["evaluation"]["tract"] = "the committed files loaded by arbornav_skills::Policy (tract-onnx), same episodes"
     sidecar_path.write_text(json.dumps(sidecar, indent=2) + "\n")
     print(f"[{args.skill}] wrote {sidecar_path} (train {wall_s:.0f} s, success {evaluation['success_rate']:.3f})", flush=True)
     return 0

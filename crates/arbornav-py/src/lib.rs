@@ -16,12 +16,14 @@
 //! Built with maturin (`maturin develop --release -m crates/arbornav-py/Cargo.toml`); see `training/README.md`.
 
 use arbornav_core::SkillKind;
+use arbornav_skills::Policy;
 use arbornav_skills::train::SkillVecEnv as RustSkillVecEnv;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// The skill named `name` ("walk_to", "push_to", "climb_onto"), or a `ValueError` listing the names.
 fn parse_skill(name: &str) -> PyResult<SkillKind> {
@@ -35,6 +37,15 @@ fn parse_skill(name: &str) -> PyResult<SkillKind> {
                 known.join(", ")
             ))
         })
+}
+
+/// The text of a caught panic's payload.
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".to_string())
 }
 
 /// The five arrays returned by `SkillVecEnv.step`.
@@ -51,10 +62,15 @@ type StepArrays<'py> = (
 /// `SkillVecEnv(skill, num_envs, seed)`: `skill` is "walk_to", "push_to" or "climb_onto". The same seed gives
 /// the same episodes. Episodes reset automatically: an environment whose episode ended (terminated or
 /// truncated) returns the first observation of its next episode from `step`.
+///
+/// A panic inside the simulator (a bug, never expected) does not abort Python: `step` raises
+/// `RuntimeError` naming it, and every later `step` raises too until `reset()` rebuilds all the episodes.
 #[pyclass(name = "SkillVecEnv", module = "arbornav_py", unsendable)]
 struct SkillVecEnv {
     inner: RustSkillVecEnv,
     skill: SkillKind,
+    /// Set when the simulator panicked: its state may be half-updated until the next `reset()`.
+    poisoned: Option<String>,
 }
 
 #[pymethods]
@@ -72,7 +88,11 @@ impl SkillVecEnv {
         let inner = RustSkillVecEnv::new(kind, num_envs, seed).map_err(|err| {
             PyValueError::new_err(format!("cannot create the {skill} environments: {err}"))
         })?;
-        Ok(Self { inner, skill: kind })
+        Ok(Self {
+            inner,
+            skill: kind,
+            poisoned: None,
+        })
     }
 
     /// The skill's name.
@@ -121,10 +141,14 @@ impl SkillVecEnv {
 
     /// Start a new episode in every environment; returns float32 observations (num_envs, obs_dim).
     fn reset<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let obs = self
-            .inner
-            .reset()
+        let obs = catch_unwind(AssertUnwindSafe(|| self.inner.reset()))
+            .map_err(|payload| {
+                let text = panic_text(payload.as_ref());
+                self.poisoned = Some(text.clone());
+                PyRuntimeError::new_err(format!("the simulator panicked in reset: {text}"))
+            })?
             .map_err(|err| PyValueError::new_err(format!("reset failed: {err}")))?;
+        self.poisoned = None;
         self.rows(py, obs, "reset")
     }
 
@@ -136,6 +160,11 @@ impl SkillVecEnv {
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
     ) -> PyResult<StepArrays<'py>> {
+        if let Some(text) = &self.poisoned {
+            return Err(PyRuntimeError::new_err(format!(
+                "the simulator panicked ({text}): call reset() before stepping again"
+            )));
+        }
         let (num_envs, act_dim) = (self.inner.num_envs(), self.inner.act_dim());
         let array = py
             .import("numpy")?
@@ -169,9 +198,12 @@ impl SkillVecEnv {
                 flat[index]
             )));
         }
-        let batch = self
-            .inner
-            .step(flat)
+        let batch = catch_unwind(AssertUnwindSafe(|| self.inner.step(flat)))
+            .map_err(|payload| {
+                let text = panic_text(payload.as_ref());
+                self.poisoned = Some(text.clone());
+                PyRuntimeError::new_err(format!("the simulator panicked in step: {text}"))
+            })?
             .map_err(|err| PyValueError::new_err(format!("step failed: {err}")))?;
         let obs = self.rows(py, batch.obs, "step")?;
         Ok((
@@ -216,10 +248,74 @@ impl SkillVecEnv {
     }
 }
 
+/// A committed-format policy (`<dir>/<skill>.json` + its ONNX graph) loaded exactly as the physics executor
+/// loads it (`arbornav_skills::Policy`: sidecar checks, then tract), so that training can check its exported
+/// files with the runtime that will run them.
+///
+/// `TractPolicy(dir, skill)`; `act(obs)` takes float32 (n, obs_dim) and returns the clipped actions (n, 3).
+#[pyclass(name = "TractPolicy", module = "arbornav_py", unsendable)]
+struct TractPolicy {
+    inner: Policy,
+}
+
+#[pymethods]
+impl TractPolicy {
+    #[new]
+    fn new(dir: std::path::PathBuf, skill: &str) -> PyResult<Self> {
+        let kind = parse_skill(skill)?;
+        let inner =
+            Policy::load(&dir, kind).map_err(|err| PyValueError::new_err(err.to_string()))?;
+        Ok(Self { inner })
+    }
+
+    /// Length of the observation vector the policy takes.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.inner.obs_dim()
+    }
+
+    /// One tract forward pass per row: float32 (n, obs_dim) -> float32 (n, 3), clipped to [-1, 1].
+    fn act<'py>(
+        &self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let dim = self.inner.obs_dim();
+        let array = py
+            .import("numpy")?
+            .call_method1("ascontiguousarray", (obs, "float32"))?
+            .cast_into::<PyArray2<f32>>()
+            .map_err(|_| {
+                PyValueError::new_err(format!("observations must be a 2-D array (n, {dim})"))
+            })?;
+        let readonly = array.readonly();
+        let view = readonly.as_array();
+        if view.ncols() != dim {
+            return Err(PyValueError::new_err(format!(
+                "observations have {} columns, the policy takes {dim}",
+                view.ncols()
+            )));
+        }
+        let mut out = Vec::with_capacity(view.nrows() * 3);
+        for row in view.rows() {
+            let row: Vec<f32> = row.iter().copied().collect();
+            let a = self
+                .inner
+                .act(&row)
+                .map_err(|err| PyValueError::new_err(err.to_string()))?;
+            out.extend(a);
+        }
+        Array2::from_shape_vec((view.nrows(), 3), out)
+            .map(|a| a.into_pyarray(py))
+            .map_err(|err| PyValueError::new_err(format!("cannot shape the actions: {err}")))
+    }
+}
+
 /// The Python module `arbornav_py`.
 #[pymodule]
 fn arbornav_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SkillVecEnv>()?;
+    m.add_class::<TractPolicy>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     let skills: Vec<&str> = SkillKind::ALL.iter().map(|kind| kind.as_str()).collect();
     m.add("SKILLS", skills)?;
