@@ -91,6 +91,9 @@ pub struct Locomotion {
     pub velocity: VelocityCommand,
     /// Vertical speed, metres per second (negative: falling).
     pub vertical_m_s: f64,
+    /// Whether the gait steps up onto what the body runs into (walking, climbing). Pushing turns it off:
+    /// a robot pushing a low box must not climb onto it.
+    pub step_up: bool,
 }
 
 impl Default for Locomotion {
@@ -105,6 +108,7 @@ impl Locomotion {
             limits,
             velocity: VelocityCommand::default(),
             vertical_m_s: 0.0,
+            step_up: true,
         }
     }
 

@@ -131,8 +131,12 @@ impl World {
             let o = TruthObject::from_spec(spec);
             let centre = o.center_m();
             // Boxes slide but do not tip or turn: the planner's world model is axis-aligned (docs/robot.md).
+            // They never sleep: Rapier 0.36.1's island manager asserts when a contact between sleeping
+            // boxes (touching at the start, as in S3) starts or stops, and a scene has only a few boxes.
             let body = if o.movable {
-                RigidBodyBuilder::dynamic().lock_rotations()
+                RigidBodyBuilder::dynamic()
+                    .lock_rotations()
+                    .can_sleep(false)
             } else {
                 RigidBodyBuilder::fixed()
             }
@@ -367,13 +371,14 @@ impl World {
     }
 }
 
-/// The character controller of the robot body: absolute autostep at the climb limit, 1 cm skin, slides.
-fn character_controller(max_step_m: f64) -> KinematicCharacterController {
+/// The character controller of the robot body: absolute autostep at the climb limit (none when the gait
+/// does not step up), 1 cm skin, slides.
+fn character_controller(max_step_m: f64, step_up: bool) -> KinematicCharacterController {
     KinematicCharacterController {
         up: Vector::Z,
         offset: CharacterLength::Absolute(0.01),
         slide: true,
-        autostep: Some(CharacterAutostep {
+        autostep: step_up.then_some(CharacterAutostep {
             max_height: CharacterLength::Absolute(max_step_m as f32),
             min_width: CharacterLength::Absolute(0.05),
             include_dynamic_bodies: true,
@@ -414,7 +419,7 @@ impl World {
         let dy = (v.forward_m_s * s + v.lateral_m_s * c) * dt_s;
         loco.vertical_m_s = (loco.vertical_m_s - 9.81 * dt_s).max(-10.0);
         let desired = v3(dx, dy, loco.vertical_m_s * dt_s);
-        let controller = character_controller(loco.limits.max_step_m);
+        let controller = character_controller(loco.limits.max_step_m, loco.step_up);
         let Some(start) = self
             .physics
             .bodies

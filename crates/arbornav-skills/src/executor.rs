@@ -163,6 +163,7 @@ impl PhysicsEnv {
     /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns whether
     /// the body was blocked in any of them.
     fn control_step(&mut self, skill: SkillKind, goal: &SkillGoal) -> Result<bool, SkillError> {
+        self.loco.step_up = skill != SkillKind::PushTo;
         let obs = goal.observe(&self.world, &self.loco)?;
         let action = self.policies.get(skill).act(&obs)?;
         let cmd = command_of_action(&action);

@@ -257,7 +257,11 @@ impl Episode {
             if let Some(robot) = teleport {
                 world.set_robot(robot);
             }
-            let mut loco = Locomotion::default();
+            // The pushing gait keeps its feet on the ground (the executor does the same).
+            let mut loco = Locomotion {
+                step_up: skill != SkillKind::PushTo,
+                ..Locomotion::default()
+            };
             // Settle: one step at rest, so that the robot stands on what it starts on.
             world.step_robot(&mut loco, VelocityCommand::default(), 1.0 / PHYSICS_HZ);
             let last_distance = goal.distance(&world)?;

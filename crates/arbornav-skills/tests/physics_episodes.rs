@@ -52,14 +52,22 @@ fn show(executed: &[(Primitive, SkillOutcome)]) -> String {
 
 async fn check(name: &str) {
     let (success, executed, frames) = full_method(name, 0).await;
-    assert!(success, "{name}: the full method did not reach the platform:\n  {}", show(&executed));
+    assert!(
+        success,
+        "{name}: the full method did not reach the platform:\n  {}",
+        show(&executed)
+    );
     let sim_s: f64 = executed.iter().map(|(_, o)| o.duration_s).sum();
     // Motion frames at 50 Hz over every primitive's run.
     assert!(
         frames as f64 >= 30.0 * sim_s,
         "{name}: {frames} frames for {sim_s:.1} s of motion"
     );
-    eprintln!("{name}: {} primitives, {sim_s:.1} s simulated\n  {}", executed.len(), show(&executed));
+    eprintln!(
+        "{name}: {} primitives, {sim_s:.1} s simulated\n  {}",
+        executed.len(),
+        show(&executed)
+    );
 }
 
 #[tokio::test]
@@ -87,14 +95,29 @@ fn pushing_the_immovable_blue_box_of_s1_fails_as_immovable_in_time() {
     let scenario = Scenario::builtin("S1").expect("builtin");
     let mut env = PhysicsEnv::new(&scenario, 0, policies());
     env.observe();
-    let blue = env.world().object(&"blue_box".into()).expect("blue").position_m;
-    let out = env.execute(&Primitive::push_to("blue_box", Target::point(blue.x + 1.2, blue.y)));
+    let blue = env
+        .world()
+        .object(&"blue_box".into())
+        .expect("blue")
+        .position_m;
+    let out = env.execute(&Primitive::push_to(
+        "blue_box",
+        Target::point(blue.x + 1.2, blue.y),
+    ));
     assert_eq!(out.failure, Some(FailureReason::Immovable), "{out:?}");
-    assert!(out.detail.contains("blue_box") && out.detail.contains("immovable"), "{}", out.detail);
+    assert!(
+        out.detail.contains("blue_box") && out.detail.contains("immovable"),
+        "{}",
+        out.detail
+    );
     // The walk to the box's west side (about 3.5 m) plus the 2 s pushing window, well inside the
     // push timeout; the box has not moved.
     assert!(out.duration_s < 25.0, "took {} s", out.duration_s);
-    let after = env.world().object(&"blue_box".into()).expect("blue").position_m;
+    let after = env
+        .world()
+        .object(&"blue_box".into())
+        .expect("blue")
+        .position_m;
     assert!(after.distance(blue) < 1e-6);
     let obs = env.observe();
     assert_eq!(

@@ -58,13 +58,19 @@ fn a_graph_of_the_wrong_input_size_names_the_file_and_the_shape() {
 fn a_sidecar_with_another_layout_is_refused() {
     let dir = scratch("layout", |d| {
         let text = std::fs::read_to_string(d.join("climb_onto.json")).expect("sidecar");
-        std::fs::write(d.join("climb_onto.json"), text.replace("\"rise_m\"", "\"height_m\""))
-            .expect("write");
+        std::fs::write(
+            d.join("climb_onto.json"),
+            text.replace("\"rise_m\"", "\"height_m\""),
+        )
+        .expect("write");
     });
     let msg = Policy::load(&dir, SkillKind::ClimbOnto)
         .expect_err("renamed observation")
         .to_string();
-    assert!(msg.contains("climb_onto.json") && msg.contains("observation layout"), "{msg}");
+    assert!(
+        msg.contains("climb_onto.json") && msg.contains("observation layout"),
+        "{msg}"
+    );
     assert!(msg.contains("[1, 9]"), "{msg}");
 }
 
@@ -78,7 +84,9 @@ fn corrupt_and_truncated_graphs_are_errors() {
         }),
         ("empty", Vec::new()),
     ] {
-        let dir = scratch(name, |d| std::fs::write(d.join("walk_to.onnx"), &bytes).expect("write"));
+        let dir = scratch(name, |d| {
+            std::fs::write(d.join("walk_to.onnx"), &bytes).expect("write")
+        });
         let msg = Policy::load(&dir, SkillKind::WalkTo)
             .expect_err("corrupt graph")
             .to_string();
@@ -92,10 +100,20 @@ fn a_missing_or_broken_sidecar_is_an_error() {
         std::fs::write(d.join("push_to.json"), "{\"format\": 3").expect("write");
         std::fs::remove_file(d.join("climb_onto.json")).expect("remove");
     });
-    let msg = Policy::load(&dir, SkillKind::PushTo).expect_err("broken").to_string();
-    assert!(msg.contains("push_to.json") && msg.contains("not a policy sidecar"), "{msg}");
-    let msg = Policy::load(&dir, SkillKind::ClimbOnto).expect_err("missing").to_string();
-    assert!(msg.contains("climb_onto.json") && msg.contains("cannot read"), "{msg}");
+    let msg = Policy::load(&dir, SkillKind::PushTo)
+        .expect_err("broken")
+        .to_string();
+    assert!(
+        msg.contains("push_to.json") && msg.contains("not a policy sidecar"),
+        "{msg}"
+    );
+    let msg = Policy::load(&dir, SkillKind::ClimbOnto)
+        .expect_err("missing")
+        .to_string();
+    assert!(
+        msg.contains("climb_onto.json") && msg.contains("cannot read"),
+        "{msg}"
+    );
     let msg = PolicySet::load_dir(&dir).expect_err("set").to_string();
     assert!(msg.contains(".json"), "{msg}");
 }
@@ -103,6 +121,10 @@ fn a_missing_or_broken_sidecar_is_an_error() {
 #[test]
 fn acting_on_an_observation_of_the_wrong_length_is_an_error() {
     let set = PolicySet::load_dir(&committed()).expect("load");
-    let msg = set.walk_to.act(&[0.0; 3]).expect_err("3 values").to_string();
+    let msg = set
+        .walk_to
+        .act(&[0.0; 3])
+        .expect_err("3 values")
+        .to_string();
     assert!(msg.contains("3 values") && msg.contains("[1, 24]"), "{msg}");
 }

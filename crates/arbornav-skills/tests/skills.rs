@@ -10,7 +10,11 @@ fn check(skill: SkillKind) {
         .expect("committed policies load");
     let (ok, n) = evaluate(set.get(skill), 50, 0xA5B0_2026).expect("evaluation runs");
     eprintln!("{}: {ok}/{n}", skill.as_str());
-    assert!(ok * 10 >= n * 9, "{}: {ok}/{n} successes, below 90 %", skill.as_str());
+    assert!(
+        ok * 10 >= n * 9,
+        "{}: {ok}/{n} successes, below 90 %",
+        skill.as_str()
+    );
 }
 
 #[test]
