@@ -17,6 +17,7 @@ fn episodes(c: &mut Criterion) {
         .expect("runtime");
     let opts = PlannerOptions::with_pricing(Pricing::embedded().expect("embedded pricing"));
     let model: Arc<dyn arbornav::llm::ChatModel> = Arc::new(OfflineModel::new());
+    let executor = arbornav::Executor::Perfect;
     let mut group = c.benchmark_group("episode");
     group
         .warm_up_time(Duration::from_secs(1))
@@ -35,6 +36,7 @@ fn episodes(c: &mut Criterion) {
                         seed,
                         model.clone(),
                         &opts,
+                        &executor,
                         None,
                     ))
                     .expect("episode")

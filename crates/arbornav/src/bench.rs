@@ -32,6 +32,8 @@ pub struct BenchConfig {
     /// Minimum wall time per episode (for watching a run live, and for interruption tests).
     pub pace: Option<Duration>,
     pub planner: crate::PlannerOptions,
+    /// What executes the primitives (policies loaded once, shared by every episode).
+    pub executor: crate::Executor,
 }
 
 /// Progress reports, called from the benchmark's tasks.
@@ -91,6 +93,18 @@ pub async fn run_benchmark(
     } else {
         (BTreeMap::new(), None)
     };
+    let executor = cfg.executor.kind();
+    if let Some(other) = done.values().find(|l| l.executor != executor) {
+        anyhow::bail!(
+            "{} holds episodes run with the {} executor (e.g. {}), this run uses {}: results of two \
+             executors are not mixed; resume with --executor {}, or write to another --out",
+            jsonl.display(),
+            other.executor,
+            other.key.stem(),
+            executor,
+            other.executor
+        );
+    }
     if let Some(line) = torn {
         progress.message(&format!(
             "{}:{line}: ignoring a torn last line (the run was killed while writing it)",
@@ -166,6 +180,7 @@ pub async fn run_benchmark(
             });
             let rel_mcap = mcap.as_ref().map(|_| format!("mcap/{}.mcap", key.stem()));
             let opts = cfg.planner.clone();
+            let exec = cfg.executor.clone();
             let pace = cfg.pace;
             let mut stop = interrupt.clone();
             in_flight += 1;
@@ -177,6 +192,7 @@ pub async fn run_benchmark(
                     seed,
                     model,
                     &opts,
+                    &exec,
                     mcap.as_deref(),
                 );
                 let result = tokio::select! {
@@ -193,6 +209,7 @@ pub async fn run_benchmark(
                 let line = result.map(|summary: EpisodeSummary| EpisodeLine {
                     key: key.clone(),
                     episode_seed: seed,
+                    executor: exec.kind(),
                     summary,
                     mcap: rel_mcap,
                 });
@@ -257,7 +274,7 @@ pub async fn run_benchmark(
     let table = Table {
         rows: aggregate(&summaries, &scenario_names),
         optimal,
-        caption: cfg.planner.caption(model.info()),
+        caption: cfg.planner.caption(model.info(), executor),
     };
     Ok(BenchOutcome {
         lines,

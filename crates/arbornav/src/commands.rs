@@ -4,7 +4,7 @@ use crate::{RunArgs, build_model, load_scenario, planner_options};
 use anyhow::{Context, Result, bail};
 use arbornav::planner::{EpisodeEvent, EventSink, Method, TimedEvent};
 use arbornav::record::{McapRecorder, read_episode, timeline_line};
-use arbornav::sim::{PerfectEnv, Scenario};
+use arbornav::sim::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -90,11 +90,12 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     let method: Method = args.method.parse().map_err(anyhow::Error::msg)?;
     let opts = planner_options(&args.planner, &args.model)?;
     let model = build_model(&args.model)?;
+    let executor = arbornav::Executor::load(args.executor)?;
     let planner = opts.planner(method, args.seed, model.clone())?;
     let recorder = match &args.record {
         Some(path) => Some(McapRecorder::create(
             path,
-            &arbornav::recording_meta(&scenario, &planner, &model.info()),
+            &arbornav::recording_meta(&scenario, &planner, &model.info(), executor.kind()),
         )?),
         None => None,
     };
@@ -105,10 +106,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()?;
-    let mut env = PerfectEnv::new(&scenario, args.seed);
+    let mut env = executor.environment(&scenario, args.seed);
     let result = rt.block_on(async {
         tokio::select! {
-            r = planner.run_episode(&mut env, &mut sink) => Some(r),
+            r = planner.run_episode(env.as_mut(), &mut sink) => Some(r),
             _ = tokio::signal::ctrl_c() => None,
         }
     });
@@ -128,10 +129,11 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     let s = result?;
     if !args.json {
         println!(
-            "\n{} {} seed {}: {} after {} primitives, {} replans, {:.5} USD ({})",
+            "\n{} {} seed {} ({} executor): {} after {} primitives, {} replans, {:.5} USD ({})",
             s.scenario,
             s.method,
             s.seed,
+            executor.kind(),
             if s.success { "SUCCESS" } else { "FAILURE" },
             s.plan_length,
             s.replans,
@@ -151,13 +153,14 @@ pub fn replay(file: &Path, rerun: bool) -> Result<ExitCode> {
     let recorded = read_episode(file).with_context(|| format!("cannot read {}", file.display()))?;
     let m = &recorded.meta;
     println!(
-        "{}: {} / {} / seed {} / {} {}",
+        "{}: {} / {} / seed {} / {} {} / {} executor",
         file.display(),
         m.scenario,
         m.method,
         m.seed,
         m.backend,
-        m.model
+        m.model,
+        m.executor
     );
     for line in recorded.timeline() {
         println!("{line}");

@@ -1,12 +1,112 @@
-//! One episode: a scenario in the perfect-controller environment, a planner, an optional recording.
+//! One episode: a scenario in an executor's environment (the perfect controller or the physics with the
+//! learned skills), a planner, an optional recording.
 
 use anyhow::{Context, Result};
+use arbornav_core::Environment;
 use arbornav_llm::{BackendInfo, ChatModel, CostLedger, Pricing};
 use arbornav_planner::{Aggregator, EpisodeSummary, EventSink, Method, NullSink, Planner};
 use arbornav_record::{McapRecorder, RecordingMeta};
 use arbornav_sim::{PerfectEnv, Scenario};
+use arbornav_skills::{PhysicsEnv, PolicySet};
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
+
+/// Which executor runs the planner's primitives: the name on the command line (`--executor`), in
+/// `episodes.jsonl` and in a recording's metadata.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum ExecutorKind {
+    /// The perfect controller: the skill rules applied to the ground truth, states set directly (the
+    /// paper's Table 1 setting).
+    #[default]
+    Perfect,
+    /// The skill policies (ONNX, `policies/`) driving the robot closed-loop in Rapier.
+    Physics,
+}
+
+impl ExecutorKind {
+    pub const ALL: [ExecutorKind; 2] = [ExecutorKind::Perfect, ExecutorKind::Physics];
+
+    /// `perfect` or `physics`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ExecutorKind::Perfect => "perfect",
+            ExecutorKind::Physics => "physics",
+        }
+    }
+
+    /// A few words for captions.
+    pub fn description(self) -> &'static str {
+        match self {
+            ExecutorKind::Perfect => "perfect controller",
+            ExecutorKind::Physics => "physics (learned skill policies in Rapier)",
+        }
+    }
+}
+
+impl std::fmt::Display for ExecutorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for ExecutorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        ExecutorKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| format!("unknown executor `{s}` (expected perfect or physics)"))
+    }
+}
+
+/// The executor of a run, ready to build one environment per episode. The physics executor holds the
+/// skill policies, loaded once per run and shared by its episodes.
+#[derive(Clone, Default)]
+pub enum Executor {
+    #[default]
+    Perfect,
+    Physics(Arc<PolicySet>),
+}
+
+impl std::fmt::Debug for Executor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Executor::{}", self.kind())
+    }
+}
+
+impl Executor {
+    /// The executor of `kind`; for `physics`, loads the committed policies (`PolicySet::builtin`).
+    /// A policy that does not load is an error that names it.
+    pub fn load(kind: ExecutorKind) -> Result<Self> {
+        match kind {
+            ExecutorKind::Perfect => Ok(Executor::Perfect),
+            ExecutorKind::Physics => PolicySet::builtin()
+                .map(Executor::Physics)
+                .context("cannot load the skill policies of the physics executor"),
+        }
+    }
+
+    pub fn kind(&self) -> ExecutorKind {
+        match self {
+            Executor::Perfect => ExecutorKind::Perfect,
+            Executor::Physics(_) => ExecutorKind::Physics,
+        }
+    }
+
+    /// A fresh environment for one episode of `scenario` with `seed`.
+    pub fn environment(&self, scenario: &Scenario, seed: u64) -> Box<dyn Environment + Send> {
+        match self {
+            Executor::Perfect => Box::new(PerfectEnv::new(scenario, seed)),
+            Executor::Physics(policies) => {
+                Box::new(PhysicsEnv::new(scenario, seed, policies.clone()))
+            }
+        }
+    }
+}
 
 /// Planner settings shared by every episode of a run.
 #[derive(Clone, Debug)]
@@ -38,13 +138,20 @@ impl PlannerOptions {
         }
     }
 
-    /// The table caption: which model answered and how its tokens were priced.
-    pub fn caption(&self, info: BackendInfo) -> String {
+    /// The table caption: which model answered, how its tokens were priced, which executor ran the
+    /// primitives.
+    pub fn caption(&self, info: BackendInfo, executor: ExecutorKind) -> String {
         format!(
-            "Model: {} ({}); cost priced as {} per the pricing table; K = {}, γ = {}, {:?} backup. \
-             SR = successes/runs (goal within 10 primitives); plan length over successful runs; \
-             mean ± sample std.",
-            info.model, info.backend, self.pricing_model, self.k, self.gamma, self.aggregator
+            "Model: {} ({}); cost priced as {} per the pricing table; K = {}, γ = {}, {:?} backup; \
+             executor: {}. SR = successes/runs (goal within 10 primitives); plan length over \
+             successful runs; mean ± sample std.",
+            info.model,
+            info.backend,
+            self.pricing_model,
+            self.k,
+            self.gamma,
+            self.aggregator,
+            executor.description()
         )
     }
 
@@ -65,29 +172,31 @@ impl PlannerOptions {
     }
 }
 
-/// Runs one episode of `scenario` with `method` and `seed`, recording it to `mcap` when given. A stale
-/// recording at that path (left by an interrupted run) is replaced.
+/// Runs one episode of `scenario` with `method` and `seed` in `executor`'s environment, recording it to
+/// `mcap` when given. A stale recording at that path (left by an interrupted run) is replaced.
 pub async fn run_episode(
     scenario: &Scenario,
     method: Method,
     seed: u64,
     model: Arc<dyn ChatModel>,
     opts: &PlannerOptions,
+    executor: &Executor,
     mcap: Option<&Path>,
 ) -> Result<EpisodeSummary> {
     let planner = opts.planner(method, seed, model.clone())?;
-    let mut env = PerfectEnv::new(scenario, seed);
+    let mut env = executor.environment(scenario, seed);
+    let env = env.as_mut();
     match mcap {
-        None => Ok(planner.run_episode(&mut env, &mut NullSink).await?),
+        None => Ok(planner.run_episode(env, &mut NullSink).await?),
         Some(path) => {
             if path.exists() {
                 std::fs::remove_file(path)
                     .with_context(|| format!("cannot replace {}", path.display()))?;
             }
-            let mut recorder =
-                McapRecorder::create(path, &recording_meta(scenario, &planner, &model.info()))?;
+            let meta = recording_meta(scenario, &planner, &model.info(), executor.kind());
+            let mut recorder = McapRecorder::create(path, &meta)?;
             let result = planner
-                .run_episode(&mut env, &mut recorder as &mut dyn EventSink)
+                .run_episode(env, &mut recorder as &mut dyn EventSink)
                 .await;
             let stats = recorder.finish();
             let summary = result?;
@@ -97,8 +206,13 @@ pub async fn run_episode(
     }
 }
 
-/// The metadata of a recording of an episode of `scenario` run by `planner`.
-pub fn recording_meta(scenario: &Scenario, planner: &Planner, info: &BackendInfo) -> RecordingMeta {
+/// The metadata of a recording of an episode of `scenario` run by `planner` with `executor`.
+pub fn recording_meta(
+    scenario: &Scenario,
+    planner: &Planner,
+    info: &BackendInfo,
+    executor: ExecutorKind,
+) -> RecordingMeta {
     let config = planner.config();
     // Built-in scenarios have an origin like `builtin:S1`, which is no file name.
     let file_name = Path::new(&scenario.origin)
@@ -108,7 +222,8 @@ pub fn recording_meta(scenario: &Scenario, planner: &Planner, info: &BackendInfo
         .unwrap_or_else(|| format!("{}.toml", scenario.name));
     let meta = RecordingMeta::new(scenario.name.clone(), config.method, config.seed, info)
         .with_scenario_file(file_name, scenario.source_text())
-        .with_version("arbornav", env!("CARGO_PKG_VERSION"));
+        .with_version("arbornav", env!("CARGO_PKG_VERSION"))
+        .with_executor(executor.as_str());
     match serde_json::to_string(config) {
         Ok(json) => meta.with_planner_config(json),
         Err(_) => meta,

@@ -10,6 +10,7 @@
 //! | [`planner`] | the primitive tree, the LLM roles, the five methods, the offline backend |
 //! | [`llm`] | the `ChatModel` trait, the OpenAI-compatible client, pricing, cassettes |
 //! | [`record`] | MCAP recording for Foxglove and reading recordings back |
+//! | [`skills`] | the learned skill policies (ONNX) and the physics executor `PhysicsEnv` |
 //!
 //! ```no_run
 //! use arbornav::{PlannerOptions, planner::{Method, OfflineModel}, sim::Scenario, llm::Pricing};
@@ -18,7 +19,8 @@
 //! # async fn demo() -> anyhow::Result<()> {
 //! let scenario = Scenario::builtin("S1")?;
 //! let opts = PlannerOptions::with_pricing(Pricing::embedded()?);
-//! let summary = arbornav::run_episode(&scenario, Method::Tree, 7, Arc::new(OfflineModel::new()), &opts, None).await?;
+//! let executor = arbornav::Executor::load(arbornav::ExecutorKind::Perfect)?; // or Physics
+//! let summary = arbornav::run_episode(&scenario, Method::Tree, 7, Arc::new(OfflineModel::new()), &opts, &executor, None).await?;
 //! println!("success: {}, {} primitives, {:.4} USD", summary.success, summary.plan_length, summary.cost_usd);
 //! # Ok(()) }
 //! ```
@@ -36,8 +38,11 @@ pub use arbornav_llm as llm;
 pub use arbornav_planner as planner;
 pub use arbornav_record as record;
 pub use arbornav_sim as sim;
+pub use arbornav_skills as skills;
 
 pub use bench::{BenchConfig, BenchOutcome, Ending, Progress, Totals, run_benchmark};
-pub use episode::{PlannerOptions, optimal_length, recording_meta, run_episode};
+pub use episode::{
+    Executor, ExecutorKind, PlannerOptions, optimal_length, recording_meta, run_episode,
+};
 pub use paper::{PaperRow, paper_row, paper_table1};
 pub use progress::progress_for_stdout;

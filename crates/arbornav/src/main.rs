@@ -5,7 +5,7 @@ use arbornav::bench::{BenchConfig, Ending};
 use arbornav::llm::Pricing;
 use arbornav::planner::{Aggregator, Method};
 use arbornav::sim::Scenario;
-use arbornav::{PlannerOptions, progress_for_stdout};
+use arbornav::{Executor, ExecutorKind, PlannerOptions, progress_for_stdout};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -118,6 +118,10 @@ struct BenchArgs {
     /// No per-episode output.
     #[arg(long, short)]
     quiet: bool,
+    /// What executes the primitives: perfect (the perfect controller, the paper's Table 1 setting) or
+    /// physics (the learned skill policies in policies/, closed-loop in Rapier).
+    #[arg(long, default_value = "perfect")]
+    executor: ExecutorKind,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -139,6 +143,10 @@ struct RunArgs {
     /// Print the events as JSON Lines instead of a readable timeline.
     #[arg(long)]
     json: bool,
+    /// What executes the primitives: perfect or physics (the learned skill policies in Rapier; the
+    /// recording then plays the motion back at the physics' sampling rate).
+    #[arg(long, default_value = "perfect")]
+    executor: ExecutorKind,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -268,6 +276,8 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     });
     let planner = planner_options(&args.planner, &args.model)?;
     let model = build_model(&args.model)?;
+    // Loaded once for the whole run; every episode builds its own environment from it.
+    let executor = Executor::load(args.executor)?;
     let cfg = BenchConfig {
         scenarios,
         methods,
@@ -280,6 +290,7 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
         record: args.record,
         pace: args.pace_ms.map(Duration::from_millis),
         planner,
+        executor,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(jobs.max(1))

@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use arbornav_llm::{CostLedger, Pricing, ReplayModel, request_hash};
 use arbornav_planner::{EpisodeEvent, Planner, PlannerConfig, VecSink};
 use arbornav_record::RecordedEpisode;
-use arbornav_sim::{PerfectEnv, Scenario};
+use arbornav_sim::Scenario;
 use std::sync::Arc;
 
 /// What a rerun found.
@@ -25,10 +25,33 @@ impl ReplayReport {
     }
 }
 
-/// Reruns `recorded` in the perfect-controller environment with the planner configuration stored in the
-/// recording, answering every language-model request from the recorded answers.
+/// Reruns `recorded` with the executor named in its metadata (`perfect` when it names none; `physics`
+/// loads the committed policies) and the planner configuration stored in the recording, answering every
+/// language-model request from the recorded answers.
 pub async fn rerun(recorded: &RecordedEpisode, pricing: Pricing) -> Result<ReplayReport> {
     let meta = &recorded.meta;
+    let kind: crate::ExecutorKind = meta
+        .executor
+        .parse()
+        .map_err(|e: String| anyhow::anyhow!("the recording's executor: {e}"))?;
+    let executor = crate::Executor::load(kind)?;
+    rerun_with(recorded, pricing, &executor).await
+}
+
+/// [`rerun`] with a given executor (its kind must be the recording's).
+pub async fn rerun_with(
+    recorded: &RecordedEpisode,
+    pricing: Pricing,
+    executor: &crate::Executor,
+) -> Result<ReplayReport> {
+    let meta = &recorded.meta;
+    if executor.kind().as_str() != meta.executor {
+        bail!(
+            "the recording was made with the {} executor, not {}",
+            meta.executor,
+            executor.kind()
+        );
+    }
     let text = meta
         .scenario_text
         .as_deref()
@@ -55,9 +78,9 @@ pub async fn rerun(recorded: &RecordedEpisode, pricing: Pricing) -> Result<Repla
         .ledger(CostLedger::new(pricing))
         .build()
         .context("the recorded planner configuration is invalid")?;
-    let mut env = PerfectEnv::new(&scenario, config.seed);
+    let mut env = executor.environment(&scenario, config.seed);
     let mut sink = VecSink::default();
-    let summary = planner.run_episode(&mut env, &mut sink).await?;
+    let summary = planner.run_episode(env.as_mut(), &mut sink).await?;
 
     let mut divergences = Vec::new();
     let calls: Vec<_> = sink

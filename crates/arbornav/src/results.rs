@@ -39,8 +39,12 @@ impl EpisodeKey {
 pub struct EpisodeLine {
     #[serde(flatten)]
     pub key: EpisodeKey,
-    /// The episode's own seed, derived from the benchmark seed and the key.
+    /// The episode's own seed, derived from the benchmark seed and the key (the same for both
+    /// executors, so that they can be compared episode by episode).
     pub episode_seed: u64,
+    /// What executed the primitives; lines written before executors existed are `perfect`.
+    #[serde(default)]
+    pub executor: crate::ExecutorKind,
     pub summary: EpisodeSummary,
     /// The recording, relative to the output folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -158,6 +162,43 @@ mod tests {
         };
         assert_ne!(episode_seed(7, &k), episode_seed(7, &k2));
         assert_eq!(k.stem(), "S1-tree-03");
+    }
+
+    #[test]
+    fn lines_without_an_executor_are_perfect_controller_lines() {
+        let summary = EpisodeSummary {
+            scenario: "S1".into(),
+            method: Method::Tree,
+            seed: 9,
+            success: true,
+            plan_length: 4,
+            replans: 1,
+            roles: BTreeMap::new(),
+            cost_usd: 0.01,
+            sim_time_s: 12.5,
+            wall_time_s: 0.1,
+            end_reason: "goal reached".into(),
+        };
+        let line = EpisodeLine {
+            key: EpisodeKey {
+                scenario: "S1".into(),
+                method: Method::Tree,
+                run: 2,
+            },
+            episode_seed: 9,
+            executor: crate::ExecutorKind::Physics,
+            summary,
+            mcap: None,
+        };
+        let mut json: serde_json::Value = serde_json::to_value(&line).unwrap();
+        assert_eq!(json["executor"], "physics");
+        assert_eq!(
+            serde_json::from_value::<EpisodeLine>(json.clone()).unwrap(),
+            line
+        );
+        json.as_object_mut().unwrap().remove("executor");
+        let old: EpisodeLine = serde_json::from_value(json).unwrap();
+        assert_eq!(old.executor, crate::ExecutorKind::Perfect);
     }
 
     #[test]

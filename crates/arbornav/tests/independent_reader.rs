@@ -63,7 +63,12 @@ async fn official_reader_decodes_real_episodes_with_the_traced_counts() {
         let _ = std::fs::remove_file(&path);
         let recorder = McapRecorder::create(
             &path,
-            &arbornav::recording_meta(&scenario, &planner, &model.info()),
+            &arbornav::recording_meta(
+                &scenario,
+                &planner,
+                &model.info(),
+                arbornav::ExecutorKind::Perfect,
+            ),
         )
         .unwrap();
         let mut sink = Tee(VecSink::default(), recorder);

@@ -26,6 +26,7 @@ async fn recorded_episodes_reproduce() {
             5,
             Arc::new(OfflineModel::new()),
             &opts,
+            &arbornav::Executor::Perfect,
             Some(&path),
         )
         .await
