@@ -327,7 +327,10 @@ fn decode_motion_frame(data: &[u8]) -> Result<MotionFrame, String> {
         .get("start_s")
         .and_then(Value::as_f64)
         .ok_or("no numeric `start_s`")?;
-    let frame = value.get_mut("frame").map(Value::take).ok_or("no `frame`")?;
+    let frame = value
+        .get_mut("frame")
+        .map(Value::take)
+        .ok_or("no `frame`")?;
     let frame: WorldSnapshot =
         serde_json::from_value(frame).map_err(|e| format!("not a motion frame: {e}"))?;
     Ok(MotionFrame {
