@@ -292,7 +292,12 @@ def machine() -> str:
 
 
 def source_revision() -> str:
-    """The git commit of the simulator sources the binding was built from, and whether they had changes."""
+    """The git commit of the simulator sources the binding was built from, and whether they had changes.
+
+    train_all.sh records it when it builds the binding (`ARBORNAV_SOURCE_REVISION`); otherwise it is read now,
+    which is only right if the sources did not change since the binding was built."""
+    if os.environ.get("ARBORNAV_SOURCE_REVISION"):
+        return os.environ["ARBORNAV_SOURCE_REVISION"]
     root = Path(__file__).resolve().parent.parent
     try:
         commit = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()

@@ -25,6 +25,13 @@ if [[ ! -x "$venv/bin/python" ]]; then
   "$venv/bin/python" -m pip install --disable-pip-version-check --no-input -r training/requirements.txt
 fi
 
+# The simulator sources the binding is built from (recorded in each sidecar).
+rev="$(git rev-parse --short=12 HEAD 2>/dev/null || echo unknown)"
+if [[ -n "$(git status --porcelain -- crates/arbornav-core/src crates/arbornav-sim/src crates/arbornav-skills/src crates/arbornav-py/src 2>/dev/null)" ]]; then
+  rev="$rev with uncommitted simulator changes"
+fi
+export ARBORNAV_SOURCE_REVISION="$rev"
+
 wheels="$(mktemp -d "${TMPDIR:-/tmp}/arbornav-py-wheel.XXXXXX")"
 trap 'rm -rf "$wheels"' EXIT
 "$venv/bin/maturin" build --release --locked -m crates/arbornav-py/Cargo.toml -i "$venv/bin/python" -o "$wheels"
