@@ -147,6 +147,8 @@ pub struct StepReport {
     pub moved_m: f64,
     /// The body touched something that stopped part of its motion.
     pub blocked: bool,
+    /// The objects whose faces the body pressed against (moving into them faster than 5 cm/s), sorted.
+    pub pressed: Vec<arbornav_core::ObjectId>,
 }
 
 #[cfg(test)]

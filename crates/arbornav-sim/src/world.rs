@@ -430,6 +430,7 @@ impl World {
                 grounded: false,
                 moved_m: 0.0,
                 blocked: false,
+                pressed: Vec::new(),
             };
         };
         let pose = Pose::new(start.translation, Vector::new(0.0, 0.0, yaw as f32));
@@ -455,6 +456,17 @@ impl World {
             loco.vertical_m_s = 0.0;
         }
         let body_velocity = v3(dx / dt_s, dy / dt_s, 0.0);
+        let mut pressed: Vec<ObjectId> = collisions
+            .iter()
+            .filter(|c| {
+                let n = -c.hit.normal1;
+                let nh = (n.x * n.x + n.y * n.y).sqrt();
+                nh >= 0.5 && body_velocity.dot(Vector::new(n.x / nh, n.y / nh, 0.0)) > 0.05
+            })
+            .filter_map(|c| self.by_collider.get(&c.handle).cloned())
+            .collect();
+        pressed.sort();
+        pressed.dedup();
         self.push_touched_boxes(&collisions, body_velocity, loco, dt_s);
         let mut next = pose;
         next.translation += movement.translation;
@@ -471,6 +483,7 @@ impl World {
             grounded: movement.grounded,
             moved_m,
             blocked: !collisions.is_empty() && moved_m + 1e-4 < wanted_m * 0.9,
+            pressed,
         }
     }
 

@@ -51,6 +51,9 @@ impl Default for PhysicsConfig {
     }
 }
 
+/// Gap between the robot's front and the box at the approach pose of a push, metres.
+const APPROACH_GAP_M: f64 = 0.05;
+
 /// Why a skill stopped short.
 struct Failure {
     reason: FailureReason,
@@ -133,6 +136,11 @@ impl PhysicsEnv {
     /// The robot's map: the objects it has perceived, at their tracked poses, with the movability it has
     /// learned (unknown counts as movable: it has to try).
     fn map(&self) -> SceneModel {
+        self.map_with(None)
+    }
+
+    /// The map with one box placed elsewhere (to check the legs of a push before doing them).
+    fn map_with(&self, moved: Option<(&ObjectId, Vec2)>) -> SceneModel {
         let objects = self
             .world
             .objects()
@@ -143,7 +151,11 @@ impl PhysicsEnv {
                         .perception
                         .remembered(&o.id)
                         .is_none_or(|m| m.movable != Movability::Immovable);
-                    ModelObject::new_box(o.id.clone(), o.position_m, o.size_m, movable)
+                    let at = match moved {
+                        Some((id, at)) if *id == o.id => at,
+                        _ => o.position_m,
+                    };
+                    ModelObject::new_box(o.id.clone(), at, o.size_m, movable)
                 }
                 ObjectKind::Platform => {
                     ModelObject::new_platform(o.id.clone(), o.position_m, o.size_m)
@@ -160,9 +172,13 @@ impl PhysicsEnv {
         )
     }
 
-    /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns whether
-    /// the body was blocked in any of them.
-    fn control_step(&mut self, skill: SkillKind, goal: &SkillGoal) -> Result<bool, SkillError> {
+    /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns the
+    /// objects the body pressed against in any of them.
+    fn control_step(
+        &mut self,
+        skill: SkillKind,
+        goal: &SkillGoal,
+    ) -> Result<Vec<ObjectId>, SkillError> {
         self.loco.step_up = skill != SkillKind::PushTo;
         let obs = goal.observe(&self.world, &self.loco)?;
         let action = self.policies.get(skill).act(&obs)?;
@@ -170,12 +186,16 @@ impl PhysicsEnv {
         Ok(self.physics_steps(cmd, SUBSTEPS))
     }
 
-    fn physics_steps(&mut self, cmd: VelocityCommand, n: u32) -> bool {
+    fn physics_steps(&mut self, cmd: VelocityCommand, n: u32) -> Vec<ObjectId> {
         let dt = 1.0 / PHYSICS_HZ;
         let every = (PHYSICS_HZ / self.config.frame_hz.clamp(1.0, PHYSICS_HZ)).round() as u32;
-        let mut blocked = false;
+        let mut pressed: Vec<ObjectId> = Vec::new();
         for _ in 0..n {
-            blocked |= self.world.step_robot(&mut self.loco, cmd, dt).blocked;
+            for id in self.world.step_robot(&mut self.loco, cmd, dt).pressed {
+                if !pressed.contains(&id) {
+                    pressed.push(id);
+                }
+            }
             self.time_s += dt;
             self.steps_since_frame += 1;
             if self.steps_since_frame >= every.max(1) {
@@ -183,7 +203,7 @@ impl PhysicsEnv {
                 self.motion.push(self.world.snapshot(self.time_s));
             }
         }
-        blocked
+        pressed
     }
 
     /// Brings the body to rest within the acceleration limits (at most half a second).
@@ -305,8 +325,8 @@ impl PhysicsEnv {
         let effect = map
             .check(primitive)
             .map_err(|e| failure(e.reason, e.detail))?;
-        let leg_ends: Vec<Vec2> = effect.box_path.iter().skip(1).copied().collect();
         let start = self.box_position(object)?;
+        let leg_ends = self.choose_route(object, start, &effect.box_path);
         for to in &leg_ends {
             // Each leg starts where the box is now (within the push tolerance of the planned corner).
             let from = self.box_position(object)?;
@@ -329,6 +349,60 @@ impl PhysicsEnv {
         ))
     }
 
+    /// Where the robot stands to push a box of `size` at `at` along `dir`.
+    fn approach_pose(&self, size: arbornav_core::Vec3, at: Vec2, dir: Vec2) -> Vec2 {
+        let half_along = (dir.x.abs() * size.x + dir.y.abs() * size.y) / 2.0;
+        at - dir * (half_along + self.task.robot.length_m / 2.0 + APPROACH_GAP_M)
+    }
+
+    /// The legs (box waypoints after the start) of a push: the route the rules chose if the robot's body
+    /// (longer than the disc the rules plan with) can reach every leg's approach pose, else the first of
+    /// the two L-shaped routes and the straight one that it can reach and whose legs the rules accept.
+    fn choose_route(&self, object: &ObjectId, start: Vec2, planned: &[Vec2]) -> Vec<Vec2> {
+        let Some(&end) = planned.last() else {
+            return Vec::new();
+        };
+        let planned_legs: Vec<Vec2> = planned.iter().skip(1).copied().collect();
+        let d = end - start;
+        let mut candidates = vec![planned_legs.clone()];
+        if d.x.abs() > 0.05 && d.y.abs() > 0.05 {
+            candidates.push(vec![start + Vec2::new(d.x, 0.0), end]);
+            candidates.push(vec![start + Vec2::new(0.0, d.y), end]);
+        }
+        candidates.push(vec![end]);
+        let Some(size) = self.world.object(object).map(|o| o.size_m) else {
+            return planned_legs;
+        };
+        let robot_half = self.task.robot.length_m / 2.0;
+        let feasible = |legs: &[Vec2]| {
+            let mut at = start;
+            let mut robot = self.world.robot().position_m.xy();
+            for e in legs {
+                let Some(dir) = (*e - at).normalized() else {
+                    continue;
+                };
+                let map = self.map_with(Some((object, at)));
+                let leg =
+                    Primitive::push_to(object.clone(), arbornav_core::Target::point(e.x, e.y));
+                if map.check(&leg).is_err() {
+                    return false;
+                }
+                let approach = self.approach_pose(size, at, dir);
+                if map.walk_path(robot, approach).is_none() {
+                    return false;
+                }
+                let half_along = (dir.x.abs() * size.x + dir.y.abs() * size.y) / 2.0;
+                robot = *e - dir * (half_along + robot_half);
+                at = *e;
+            }
+            true
+        };
+        candidates
+            .into_iter()
+            .find(|legs| feasible(legs))
+            .unwrap_or(planned_legs)
+    }
+
     fn box_position(&self, id: &ObjectId) -> Result<Vec2, Failure> {
         self.world
             .object(id)
@@ -347,8 +421,7 @@ impl PhysicsEnv {
                 ));
             }
         };
-        let half_along = (dir.x.abs() * size.x + dir.y.abs() * size.y) / 2.0;
-        let approach = at - dir * (half_along + self.task.robot.length_m / 2.0 + 0.15);
+        let approach = self.approach_pose(size, at, dir);
         let yaw = dir.y.atan2(dir.x);
         let side = arbornav_core::Side::ALL
             .iter()
@@ -392,13 +465,9 @@ impl PhysicsEnv {
                 best = d;
                 best_at = self.time_s;
             }
-            let blocked = self.control_step(SkillKind::PushTo, &goal)?;
-            let here = self.world.robot().position_m.xy();
-            let touching = self.world.object(object).is_some_and(|o| {
-                o.footprint().distance_to_point(here) < self.task.robot.length_m / 2.0 + 0.08
-            });
+            let pressed = self.control_step(SkillKind::PushTo, &goal)?;
             let b_now = self.box_position(object)?;
-            if blocked && touching {
+            if pressed.contains(object) {
                 contact_s += 1.0 / crate::CONTROL_HZ;
             }
             if b_now.distance(moved_since_contact) > 0.03 {
