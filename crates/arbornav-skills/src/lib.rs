@@ -7,6 +7,30 @@
 //! - [`SkillGoal`] / [`SkillLayout`]: what each policy observes and when its skill is done, the one
 //!   definition shared by training, loading and execution.
 //! - [`train::SkillVecEnv`]: randomized scenes of one skill, many at once, for a PPO trainer.
+//! - [`Policy`] / [`PolicySet`]: an ONNX graph and its JSON sidecar (`docs/policies.md`), checked at load
+//!   time; [`PolicySet::builtin`] loads the committed `policies/`.
+//! - [`PhysicsEnv`]: the physics executor, an [`arbornav_core::Environment`] like the perfect controller,
+//!   whose primitives are run closed loop by the policies and fail for physical reasons (`docs/robot.md`).
+//!
+//! ```
+//! use arbornav_core::{Environment, FailureReason, Primitive, Target};
+//! use arbornav_sim::Scenario;
+//! use arbornav_skills::{PhysicsEnv, PolicySet};
+//!
+//! let scenario = Scenario::builtin("S1").unwrap();
+//! let mut env = PhysicsEnv::new(&scenario, 0, PolicySet::builtin().unwrap());
+//! env.observe();
+//! // The red box leaves its corridor: the robot walks behind it and pushes it 1.2 m east.
+//! let out = env.execute(&Primitive::push_to("red_box", Target::point(5.7, 1.0)));
+//! assert!(out.is_success(), "{out:?}");
+//! let red = env.world().object(&"red_box".into()).unwrap().position_m;
+//! assert!((red.x - 5.7).abs() <= 0.1 && (red.y - 1.0).abs() <= 0.1);
+//! // The motion of the skill, 50 frames a second, for the recorder.
+//! assert!(env.take_motion().len() as f64 >= 30.0 * out.duration_s);
+//! // The blue box is anchored: pushing it fails, and physics says why.
+//! let out = env.execute(&Primitive::push_to("blue_box", Target::point(5.7, 5.0)));
+//! assert_eq!(out.failure, Some(FailureReason::Immovable));
+//! ```
 mod error;
 mod executor;
 mod policy;
