@@ -32,8 +32,9 @@ fi
 
 wheels="$(mktemp -d "${TMPDIR:-/tmp}/arbornav-py-wheel.XXXXXX")"
 trap 'rm -rf "$wheels"' EXIT
-# --locked: the binding's own Cargo.lock (it is outside the root workspace) is used as committed.
-"$venv/bin/maturin" build --release --locked --quiet -m crates/arbornav-py/Cargo.toml \
+# The binding has its own Cargo.lock (it is outside the root workspace); not --locked, so that a dependency
+# the simulator crates add later is resolved here instead of failing CI (cargo keeps the pinned versions).
+"$venv/bin/maturin" build --release --quiet -m crates/arbornav-py/Cargo.toml \
   -i "$venv/bin/python" -o "$wheels"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-input --no-deps --force-reinstall \
   "$wheels"/arbornav_py-*.whl
