@@ -379,11 +379,34 @@ fn walk_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
     let dist = uniform(rng, 0.5, 3.5);
     let target = start + polar(dir) * dist;
     let target = Vec2::new(target.x.clamp(1.0, 9.0), target.y.clamp(1.0, 9.0));
-    let yaw = uniform(rng, -PI, PI);
+    // Half the targets are docked: right in front of an object's face, facing it, as the executor's
+    // approach poses of a push (5 cm from the box) and the poses beside an object are.
+    let docked = rng.random::<f64>() < 0.5;
+    let yaw = if docked {
+        (rng.random::<f64>() * 4.0).floor() * PI / 2.0 + uniform(rng, -0.1, 0.1)
+    } else {
+        uniform(rng, -PI, PI)
+    };
     s.start = StartPose {
         position_m: start,
         yaw_rad: start_yaw,
     };
+    if docked {
+        let u = polar(yaw);
+        let size = Vec3::new(
+            uniform(rng, 0.4, 1.2),
+            uniform(rng, 0.4, 1.2),
+            uniform(rng, 0.15, 1.0),
+        );
+        let half_along = (u.x.abs() * size.x + u.y.abs() * size.y) / 2.0;
+        let centre = target + u * (0.35 + uniform(rng, 0.03, 0.35) + half_along);
+        let fp = arbornav_core::Rect::from_center(centre, size.x, size.y);
+        if fp.distance_to_point(start) > 0.6 {
+            let movable = rng.random::<f64>() < 0.5;
+            s.objects
+                .push(boxed("dock", centre, size, movable, 10.0, 0.6));
+        }
+    }
     let n = (rng.random::<f64>() * 5.0) as usize;
     for k in 0..n {
         let size = Vec3::new(
