@@ -54,6 +54,9 @@ impl Default for PhysicsConfig {
 /// Gap between the robot's front and the box at the approach pose of a push, metres.
 const APPROACH_GAP_M: f64 = 0.05;
 
+/// Farthest the robot's centre may be from an object's footprint for climb_onto to start, metres.
+const CLIMB_START_MAX_M: f64 = 0.9;
+
 /// Why a skill stopped short.
 struct Failure {
     reason: FailureReason,
@@ -174,19 +177,27 @@ impl PhysicsEnv {
 
     /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns the
     /// objects the body pressed against in any of them.
+    /// The period ends early, at the physics step where `done` is reached (so that a fast robot does not
+    /// overshoot a small box top).
     fn control_step(
         &mut self,
         skill: SkillKind,
         goal: &SkillGoal,
+        done: &SkillGoal,
     ) -> Result<Vec<ObjectId>, SkillError> {
         self.loco.step_up = skill != SkillKind::PushTo;
         let obs = goal.observe(&self.world, &self.loco)?;
         let action = self.policies.get(skill).act(&obs)?;
         let cmd = command_of_action(&action);
-        Ok(self.physics_steps(cmd, SUBSTEPS))
+        Ok(self.physics_steps(cmd, SUBSTEPS, Some(done)))
     }
 
-    fn physics_steps(&mut self, cmd: VelocityCommand, n: u32) -> Vec<ObjectId> {
+    fn physics_steps(
+        &mut self,
+        cmd: VelocityCommand,
+        n: u32,
+        done: Option<&SkillGoal>,
+    ) -> Vec<ObjectId> {
         let dt = 1.0 / PHYSICS_HZ;
         let every = (PHYSICS_HZ / self.config.frame_hz.clamp(1.0, PHYSICS_HZ)).round() as u32;
         let mut pressed: Vec<ObjectId> = Vec::new();
@@ -202,19 +213,16 @@ impl PhysicsEnv {
                 self.steps_since_frame = 0;
                 self.motion.push(self.world.snapshot(self.time_s));
             }
+            if done.is_some_and(|g| g.reached(&self.world).unwrap_or(false)) {
+                break;
+            }
         }
         pressed
     }
 
-    /// Brings the body to rest within the acceleration limits (at most half a second).
+    /// Stops the body where it is when a skill ends (the locomotion layer's stand command; braking within
+    /// the acceleration limit would carry a robot at walking speed a quarter metre on, off a box top).
     fn settle(&mut self) {
-        for _ in 0..25 {
-            let v = self.loco.velocity;
-            if v.forward_m_s.abs() + v.lateral_m_s.abs() + v.yaw_rate_rad_s.abs() < 1e-3 {
-                break;
-            }
-            self.physics_steps(VelocityCommand::default(), 1);
-        }
         self.loco.halt();
     }
 
@@ -296,7 +304,7 @@ impl PhysicsEnv {
                     format!("the robot did not reach {what} within {timeout_s:.0} s"),
                 ));
             }
-            self.control_step(SkillKind::WalkTo, &goal)?;
+            self.control_step(SkillKind::WalkTo, &goal, &final_goal)?;
         }
     }
 
@@ -465,7 +473,7 @@ impl PhysicsEnv {
                 best = d;
                 best_at = self.time_s;
             }
-            let pressed = self.control_step(SkillKind::PushTo, &goal)?;
+            let pressed = self.control_step(SkillKind::PushTo, &goal, &goal)?;
             let b_now = self.box_position(object)?;
             if pressed.contains(object) {
                 contact_s += 1.0 / crate::CONTROL_HZ;
@@ -511,8 +519,16 @@ impl PhysicsEnv {
         };
         // The rules refuse what a controller would refuse at once (not beside it, no room on top, a wall);
         // whether the body can step up is left to physics.
+        // The climb policy starts from up to a metre away (it was trained from 5-40 cm gaps behind a 0.35 m
+        // half body), a little farther than the rules' reach.
+        let near = self.world.object(object).is_some_and(|o| {
+            o.footprint()
+                .distance_to_point(self.world.robot().position_m.xy())
+                <= CLIMB_START_MAX_M
+        });
         if let Err(e) = self.map().check(primitive)
             && e.reason != FailureReason::TooHigh
+            && !(e.reason == FailureReason::NotBeside && near)
         {
             return Err(failure(e.reason, e.detail));
         }
@@ -560,7 +576,7 @@ impl PhysicsEnv {
                     )
                 });
             }
-            self.control_step(SkillKind::ClimbOnto, &goal)?;
+            self.control_step(SkillKind::ClimbOnto, &goal, &goal)?;
         }
     }
 
