@@ -9,6 +9,7 @@ use crate::SkillError;
 use crate::skill::{ACTION_NAMES, ACTION_SCALE, CONTROL_HZ, SkillLayout};
 use arbornav_core::SkillKind;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tract_onnx::prelude::*;
@@ -66,6 +67,8 @@ pub struct Policy {
     obs_dim: usize,
     sidecar: Sidecar,
     origin: PathBuf,
+    /// `sha256:<hex>` of the graph's bytes.
+    digest: String,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -164,6 +167,13 @@ impl Policy {
             obs_dim: dim,
             sidecar,
             origin: origin.clone(),
+            digest: format!(
+                "sha256:{}",
+                Sha256::digest(onnx)
+                    .iter()
+                    .map(|b| format!("{b:02x}"))
+                    .collect::<String>()
+            ),
             plan,
         };
         let probe = policy.act(&vec![0.0; dim])?;
@@ -184,6 +194,11 @@ impl Policy {
     pub fn sidecar(&self) -> &Sidecar {
         &self.sidecar
     }
+    /// `sha256:<hex>` of the ONNX graph's bytes (recorded with every physics episode).
+    pub fn digest(&self) -> &str {
+        &self.digest
+    }
+
     /// The file the policy was loaded from.
     pub fn origin(&self) -> &Path {
         &self.origin

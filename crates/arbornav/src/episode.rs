@@ -193,7 +193,14 @@ pub async fn run_episode(
                 std::fs::remove_file(path)
                     .with_context(|| format!("cannot replace {}", path.display()))?;
             }
-            let meta = recording_meta(scenario, &planner, &model.info(), executor.kind());
+            let mut meta = recording_meta(scenario, &planner, &model.info(), executor.kind());
+            if let Executor::Physics(policies) = executor {
+                // Which policy files ran the skills: a rerun with other files would diverge.
+                for skill in arbornav_core::SkillKind::ALL {
+                    let p = policies.get(skill);
+                    meta = meta.with_version(format!("policy/{}", skill.as_str()), p.digest());
+                }
+            }
             let mut recorder = McapRecorder::create(path, &meta)?;
             let result = planner
                 .run_episode(env, &mut recorder as &mut dyn EventSink)
