@@ -5,7 +5,8 @@
 
 Each policy is loaded with `arbornav_py.TractPolicy` (arbornav_skills::Policy: the sidecar checks, then
 tract-onnx) and run on `--episodes` fresh `SkillVecEnv` episodes, one environment per episode, first episode of
-each; prints the success rate and the mean length of the successful episodes. Use it to check that the
+each; prints the success rate, the mean length of the successful episodes and how the others failed (time
+limit, or terminated: left the hall, lost the box). Use it to check that the
 committed policies still hold after the simulator changed (train.py's own evaluation ran at training time).
 """
 
@@ -28,6 +29,7 @@ def evaluate(policy_dir: str, skill: str, episodes: int, seed: int) -> dict:
     finished = np.zeros(episodes, dtype=bool)
     succeeded = np.zeros(episodes, dtype=bool)
     lengths = np.zeros(episodes, dtype=np.int64)
+    timed_out = np.zeros(episodes, dtype=bool)
     panic = None
     steps = 0
     t0 = time.perf_counter()
@@ -42,6 +44,7 @@ def evaluate(policy_dir: str, skill: str, episodes: int, seed: int) -> dict:
         steps += 1
         ended = (terminated | truncated) & ~finished
         succeeded[ended] = success[ended]
+        timed_out[ended] = truncated[ended]
         lengths[ended] = steps
         finished |= ended
     return {
@@ -50,6 +53,8 @@ def evaluate(policy_dir: str, skill: str, episodes: int, seed: int) -> dict:
         "seed": seed,
         "success_rate": float(succeeded.mean()),
         "mean_success_length_steps": float(lengths[succeeded].mean()) if succeeded.any() else 0.0,
+        "failed_timeout": int(timed_out.sum()),
+        "failed_terminated": int((finished & ~succeeded & ~timed_out).sum()),
         "unfinished": int((~finished).sum()),
         "simulator_panic": panic,
         "wall_s": round(time.perf_counter() - t0, 2),

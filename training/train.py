@@ -43,7 +43,7 @@ POLICY_FORMAT = "arbornav-policy/1"
 
 # Per-skill defaults: the settings the committed policies were trained with (training/README.md).
 DEFAULTS = {
-    "walk_to": {"steps": 1_500_000, "num_envs": 128},
+    "walk_to": {"steps": 3_000_000, "num_envs": 128},
     "push_to": {"steps": 2_000_000, "num_envs": 128},
     "climb_onto": {"steps": 600_000, "num_envs": 128},
 }
