@@ -54,6 +54,11 @@ impl Default for PhysicsConfig {
 /// Gap between the robot's front and the box at the approach pose of a push, metres.
 const APPROACH_GAP_M: f64 = 0.05;
 
+/// A walk that stalls this close to its end pose (metres, radians) for this long (seconds) is done.
+const NEAR_END_M: f64 = 0.25;
+const NEAR_END_YAW_RAD: f64 = 0.4;
+const NEAR_END_STALL_S: f64 = 1.5;
+
 /// Farthest the robot's centre may be from an object's footprint for climb_onto to start, metres.
 const CLIMB_START_MAX_M: f64 = 0.9;
 
@@ -282,10 +287,18 @@ impl PhysicsEnv {
                     yaw_rad: carrot_yaw,
                 }
             };
-            let d = remaining + here.distance(carrot).min(self.config.carrot_m);
+            let yaw_err = crate::skill::wrap(yaw_rad - self.world.robot().yaw_rad).abs();
+            let d = remaining + here.distance(carrot).min(self.config.carrot_m) + 0.3 * yaw_err;
             if d < best - 0.05 {
                 best = d;
                 best_at = self.time_s;
+            }
+            // Close to the end, in among obstacles, the walk policy may hold still a little short of the
+            // pose: close enough for the skill that follows (push_to and climb_onto were trained from up to
+            // 0.5 m and 0.5 rad off), so the walk counts as done.
+            let close = here.distance(end) <= NEAR_END_M && yaw_err <= NEAR_END_YAW_RAD;
+            if close && self.time_s - best_at > NEAR_END_STALL_S {
+                return Ok(());
             }
             if self.time_s - best_at > self.config.stuck_after_s {
                 self.meet_unseen_near_robot();

@@ -43,7 +43,7 @@ pub use policy::{
     ActionSpec, Evaluation, ObservationSpec, Policy, PolicySet, SIDECAR_FORMAT, Sidecar,
 };
 pub use skill::{
-    ACTION_NAMES, ACTION_SCALE, CLIMB_INSET_M, CONTROL_HZ, PHYSICS_HZ, PUSH_TOLERANCE_M,
-    RAY_HEIGHT_M, RAY_RANGE_M, RAYS, SUBSTEPS, SkillGoal, SkillLayout, WALK_TOLERANCE_M,
-    WALK_YAW_TOLERANCE_RAD, max_episode_steps, range_rays,
+    ACTION_NAMES, ACTION_SCALE, CLIMB_INSET_M, CONTROL_HZ, PHYSICS_HZ, PUSH_REST_M_S,
+    PUSH_TOLERANCE_M, RAY_HEIGHT_M, RAY_RANGE_M, RAYS, SUBSTEPS, SkillGoal, SkillLayout,
+    WALK_TOLERANCE_M, WALK_YAW_TOLERANCE_RAD, max_episode_steps, range_rays,
 };

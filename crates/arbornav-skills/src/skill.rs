@@ -37,6 +37,8 @@ pub const WALK_TOLERANCE_M: f64 = 0.12;
 pub const WALK_YAW_TOLERANCE_RAD: f64 = 0.3;
 /// push_to is done when the box centre is within this of its target, metres.
 pub const PUSH_TOLERANCE_M: f64 = 0.1;
+/// ... and the box slides slower than this, metres per second.
+pub const PUSH_REST_M_S: f64 = 0.1;
 /// climb_onto is done when the robot stands on the object with its centre at least this far inside the
 /// top's edges, metres.
 pub const CLIMB_INSET_M: f64 = 0.08;
@@ -274,7 +276,12 @@ impl SkillGoal {
                     && wrap(*yaw_rad - r.yaw_rad).abs() <= WALK_YAW_TOLERANCE_RAD
             }
             SkillGoal::Push { object, target } => {
+                // At rest, too: a box still sliding ends somewhere else.
+                let speed = world
+                    .object_velocity_m_s(object)
+                    .map_or(0.0, |v| v.length());
                 Self::object(world, object)?.position_m.distance(*target) <= PUSH_TOLERANCE_M
+                    && speed <= PUSH_REST_M_S
             }
             SkillGoal::Climb { object } => {
                 let b = Self::object(world, object)?;
