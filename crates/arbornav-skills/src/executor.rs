@@ -59,6 +59,14 @@ const NEAR_END_M: f64 = 0.25;
 const NEAR_END_YAW_RAD: f64 = 0.4;
 const NEAR_END_STALL_S: f64 = 1.5;
 
+/// Extra clearance kept round a box the robot walks round to push, metres, and the straight run-in to
+/// the approach pose from outside it.
+const BOX_CLEARANCE_M: f64 = 0.25;
+const APPROACH_RUN_IN_M: f64 = 0.35;
+
+/// A box that moved more than this while the robot walked to push it gets its route chosen again, metres.
+const REROUTE_M: f64 = 0.08;
+
 /// Farthest the robot's centre may be from an object's footprint for climb_onto to start, metres.
 const CLIMB_START_MAX_M: f64 = 0.9;
 
@@ -144,11 +152,13 @@ impl PhysicsEnv {
     /// The robot's map: the objects it has perceived, at their tracked poses, with the movability it has
     /// learned (unknown counts as movable: it has to try).
     fn map(&self) -> SceneModel {
-        self.map_with(None)
+        self.map_with(None, 0.0)
     }
 
     /// The map with one box placed elsewhere (to check the legs of a push before doing them).
-    fn map_with(&self, moved: Option<(&ObjectId, Vec2)>) -> SceneModel {
+    /// The map with one box placed elsewhere (to check the legs of a push before doing them) and grown by
+    /// `grow_m` on every side (to walk round it with room to turn).
+    fn map_with(&self, moved: Option<(&ObjectId, Vec2)>, grow_m: f64) -> SceneModel {
         let objects = self
             .world
             .objects()
@@ -159,11 +169,18 @@ impl PhysicsEnv {
                         .perception
                         .remembered(&o.id)
                         .is_none_or(|m| m.movable != Movability::Immovable);
-                    let at = match moved {
-                        Some((id, at)) if *id == o.id => at,
-                        _ => o.position_m,
+                    let (at, size) = match moved {
+                        Some((id, at)) if *id == o.id => (
+                            at,
+                            arbornav_core::Vec3::new(
+                                o.size_m.x + 2.0 * grow_m,
+                                o.size_m.y + 2.0 * grow_m,
+                                o.size_m.z,
+                            ),
+                        ),
+                        _ => (o.position_m, o.size_m),
                     };
-                    ModelObject::new_box(o.id.clone(), at, o.size_m, movable)
+                    ModelObject::new_box(o.id.clone(), at, size, movable)
                 }
                 ObjectKind::Platform => {
                     ModelObject::new_platform(o.id.clone(), o.position_m, o.size_m)
@@ -347,15 +364,38 @@ impl PhysicsEnv {
             .check(primitive)
             .map_err(|e| failure(e.reason, e.detail))?;
         let start = self.box_position(object)?;
-        let leg_ends = self.choose_route(object, start, &effect.box_path);
-        for to in &leg_ends {
-            // Each leg starts where the box is now (within the push tolerance of the planned corner).
-            let from = self.box_position(object)?;
-            let dir = match (*to - from).normalized() {
-                Some(u) => u,
-                None => continue,
+        let mut legs = self.choose_route(object, start, &effect.box_path);
+        // Legs are pushed one by one; before each, the route is chosen again from where the box is (it
+        // may have stopped off its corner, or been nudged while the robot walked round it).
+        for _ in 0..5 {
+            let Some(to) = legs.first().copied() else {
+                break;
             };
-            self.push_leg(object, *to, dir)?;
+            let from = self.box_position(object)?;
+            let Some(dir) = (to - from).normalized() else {
+                legs.remove(0);
+                continue;
+            };
+            self.approach_box(object, dir)?;
+            let now = self.box_position(object)?;
+            if now.distance(from) > REROUTE_M {
+                legs = self.reroute(object, now, &legs);
+                continue;
+            }
+            self.push_along(object, to, dir)?;
+            legs.remove(0);
+            if legs.is_empty() {
+                break;
+            }
+            self.back_off();
+            let now = self.box_position(object)?;
+            legs = self.reroute(object, now, &legs);
+        }
+        if !legs.is_empty() {
+            return Err(failure(
+                FailureReason::Stuck,
+                format!("{object} could not be pushed along its route: it kept being moved off it"),
+            ));
         }
         let end = self.box_position(object)?;
         self.perception
@@ -368,6 +408,13 @@ impl PhysicsEnv {
             end.x,
             end.y
         ))
+    }
+
+    /// The rest of a push route, chosen again from the box's position `now`.
+    fn reroute(&self, object: &ObjectId, now: Vec2, legs: &[Vec2]) -> Vec<Vec2> {
+        let mut path = vec![now];
+        path.extend(legs.iter().copied());
+        self.choose_route(object, now, &path)
     }
 
     /// Where the robot stands to push a box of `size` at `at` along `dir`.
@@ -402,7 +449,7 @@ impl PhysicsEnv {
                 let Some(dir) = (*e - at).normalized() else {
                     continue;
                 };
-                let map = self.map_with(Some((object, at)));
+                let map = self.map_with(Some((object, at)), 0.0);
                 let leg =
                     Primitive::push_to(object.clone(), arbornav_core::Target::point(e.x, e.y));
                 if map.check(&leg).is_err() {
@@ -431,8 +478,8 @@ impl PhysicsEnv {
             .ok_or_else(|| failure(FailureReason::UnknownObject, format!("no object `{id}`")))
     }
 
-    /// Walks behind the box and pushes it along `dir` to `to`.
-    fn push_leg(&mut self, object: &ObjectId, to: Vec2, dir: Vec2) -> Result<(), Failure> {
+    /// Walks to the approach pose behind the box for a push along `dir`.
+    fn approach_box(&mut self, object: &ObjectId, dir: Vec2) -> Result<(), Failure> {
         let (size, at) = match self.world.object(object) {
             Some(o) => (o.size_m, o.position_m),
             None => {
@@ -444,25 +491,45 @@ impl PhysicsEnv {
         };
         let approach = self.approach_pose(size, at, dir);
         let yaw = dir.y.atan2(dir.x);
-        let side = arbornav_core::Side::ALL
-            .iter()
-            .copied()
-            .max_by(|a, b| {
-                (dir * -1.0)
-                    .dot(a.normal())
-                    .total_cmp(&(dir * -1.0).dot(b.normal()))
-            })
-            .unwrap_or(arbornav_core::Side::West);
+        let side = side_facing(dir * -1.0);
         let here = self.world.robot().position_m.xy();
-        let path = self.map().walk_path(here, approach).ok_or_else(|| {
-            failure(
-                FailureReason::Unreachable,
-                format!("no path to the {side} side of {object}, where the push starts"),
-            )
-        })?;
+        // Round the box with room for the 0.70 m body to turn (a body brushing past it would shove it off
+        // its corner), then straight in to the approach pose; if there is no such room, the plain path.
+        let pre = approach - dir * APPROACH_RUN_IN_M;
+        let roomy = self
+            .map_with(Some((object, at)), BOX_CLEARANCE_M)
+            .walk_path(here, pre)
+            .map(|mut p| {
+                p.push(approach);
+                p
+            });
+        let path = roomy
+            .or_else(|| self.map().walk_path(here, approach))
+            .ok_or_else(|| {
+                failure(
+                    FailureReason::Unreachable,
+                    format!("no path to the {side} side of {object}, where the push starts"),
+                )
+            })?;
         let what = format!("the {side} side of {object}");
-        self.follow(&path, yaw, &what)?;
-        // Push.
+        self.follow(&path, yaw, &what)
+    }
+
+    /// Backs the body 0.3 m away from the box it has just pushed (before walking round it to push in
+    /// another direction, so that turning does not shove the box off its corner).
+    fn back_off(&mut self) {
+        let back = VelocityCommand::new(-0.3, 0.0, 0.0);
+        self.loco.step_up = false;
+        for _ in 0..10 {
+            self.physics_steps(back, SUBSTEPS, None);
+        }
+        self.settle();
+    }
+
+    /// Pushes the box along `dir` to `to` with the push policy, from the approach pose.
+    fn push_along(&mut self, object: &ObjectId, to: Vec2, dir: Vec2) -> Result<(), Failure> {
+        let at = self.box_position(object)?;
+        let side = side_facing(dir * -1.0);
         let goal = SkillGoal::Push {
             object: object.clone(),
             target: to,
@@ -496,6 +563,17 @@ impl PhysicsEnv {
                 contact_s = 0.0;
             }
             if contact_s >= self.config.immovable_after_s {
+                // A box jammed against another object does not move either; the robot sees what it
+                // touches, so that is not taken for an immovable box.
+                if let Some(other) = self.jammed_against(object) {
+                    return Err(failure(
+                        FailureReason::Blocked,
+                        format!(
+                            "pushed {object} {} but it is jammed against {other}",
+                            compass(dir)
+                        ),
+                    ));
+                }
                 self.perception
                     .learn_movability(object, Movability::Immovable);
                 return Err(failure(
@@ -593,6 +671,22 @@ impl PhysicsEnv {
         }
     }
 
+    /// The object (its id if the robot knows it) that the box `id` touches, within 3 cm, if any.
+    fn jammed_against(&self, id: &ObjectId) -> Option<String> {
+        let fp = self.world.object(id)?.footprint();
+        self.world
+            .objects()
+            .filter(|o| o.id != *id)
+            .find(|o| o.footprint().gap(&fp) < 0.03)
+            .map(|o| {
+                if self.perception.knows(&o.id) {
+                    o.id.to_string()
+                } else {
+                    "an unseen obstacle".to_string()
+                }
+            })
+    }
+
     /// An object the robot has not seen that is within reach of its body now (what stopped it) is met:
     /// in memory from the next observation on.
     fn meet_unseen_near_robot(&mut self) {
@@ -688,6 +782,15 @@ fn carrot_on(path: &[Vec2], seg: &mut usize, here: Vec2, ahead_m: f64) -> (Vec2,
             return (last, u.y.atan2(u.x), 0.0);
         }
     }
+}
+
+/// The side of a box whose outward normal is closest to `outward`.
+fn side_facing(outward: Vec2) -> arbornav_core::Side {
+    arbornav_core::Side::ALL
+        .iter()
+        .copied()
+        .max_by(|a, b| outward.dot(a.normal()).total_cmp(&outward.dot(b.normal())))
+        .unwrap_or(arbornav_core::Side::West)
 }
 
 fn compass(u: Vec2) -> &'static str {
