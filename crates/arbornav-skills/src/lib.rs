@@ -20,6 +20,9 @@
 //! let scenario = Scenario::builtin("S1").unwrap();
 //! let mut env = PhysicsEnv::new(&scenario, 0, PolicySet::builtin().unwrap());
 //! env.observe();
+//! // The blue box is anchored: pushing it fails, and physics says why.
+//! let out = env.execute(&Primitive::push_to("blue_box", Target::point(5.7, 5.0)));
+//! assert_eq!(out.failure, Some(FailureReason::Immovable));
 //! // The red box leaves its corridor: the robot walks behind it and pushes it 1.2 m east.
 //! let out = env.execute(&Primitive::push_to("red_box", Target::point(5.7, 1.0)));
 //! assert!(out.is_success(), "{out:?}");
@@ -27,9 +30,6 @@
 //! assert!((red.x - 5.7).abs() <= 0.1 && (red.y - 1.0).abs() <= 0.1);
 //! // The motion of the skill, 50 frames a second, for the recorder.
 //! assert!(env.take_motion().len() as f64 >= 30.0 * out.duration_s);
-//! // The blue box is anchored: pushing it fails, and physics says why.
-//! let out = env.execute(&Primitive::push_to("blue_box", Target::point(5.7, 5.0)));
-//! assert_eq!(out.failure, Some(FailureReason::Immovable));
 //! ```
 mod error;
 mod executor;
