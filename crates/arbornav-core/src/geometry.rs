@@ -173,6 +173,22 @@ impl Rect {
     }
 }
 
+/// The angle in (-π, π] (0 for a non-finite angle).
+pub fn wrap_angle(a: f64) -> f64 {
+    if !a.is_finite() {
+        return 0.0;
+    }
+    // `%` keeps an angle already in range bit for bit (the robot's heading is integrated through this).
+    let tau = std::f64::consts::TAU;
+    let mut r = a % tau;
+    if r > std::f64::consts::PI {
+        r -= tau;
+    } else if r <= -std::f64::consts::PI {
+        r += tau;
+    }
+    r
+}
+
 /// Whether `p` lies inside the simple polygon `poly` (even-odd rule; points on an edge count as inside).
 pub fn point_in_polygon(p: Vec2, poly: &[Vec2]) -> bool {
     let n = poly.len();
@@ -219,6 +235,21 @@ pub fn distance_to_polygon_boundary(p: Vec2, poly: &[Vec2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_angle_is_in_the_half_open_range() {
+        use std::f64::consts::PI;
+        for a in [-10.0, -3.2, -PI, 0.0, 3.2, PI, 10.0] {
+            let w = wrap_angle(a);
+            assert!(w > -PI && w <= PI, "{a} -> {w}");
+            assert!(
+                ((w - a) / std::f64::consts::TAU).fract().abs() < 1e-9
+                    || ((w - a) / std::f64::consts::TAU).fract().abs() > 1.0 - 1e-9
+            );
+        }
+        assert_eq!(wrap_angle(f64::NAN), 0.0);
+        assert_eq!(wrap_angle(f64::INFINITY), 0.0);
+    }
 
     #[test]
     fn polygon_membership() {

@@ -47,6 +47,7 @@ pub use feasibility::{
 };
 pub use geometry::{
     Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, point_in_polygon,
+    wrap_angle,
 };
 pub use ids::{NodeId, ObjectId};
 pub use object::{Movability, ObjectKind, PerceivedObject, colour_rgb};

@@ -12,6 +12,7 @@ use crate::scenario::{PerceptionConfig, Scenario};
 use crate::world::{TruthObject, World};
 use arbornav_core::{
     Movability, ObjectId, ObjectKind, Observation, PerceivedObject, RobotSpec, Vec2, Vec3,
+    wrap_angle,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -372,15 +373,6 @@ fn sample_points(o: &TruthObject) -> Vec<Vec3> {
         }
     }
     pts
-}
-
-fn wrap_angle(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let mut a = a.rem_euclid(tau);
-    if a > std::f64::consts::PI {
-        a -= tau;
-    }
-    a
 }
 
 /// A seed for the noise of one object in one observation: SplitMix64 over the episode seed, the id's

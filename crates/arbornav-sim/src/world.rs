@@ -10,7 +10,7 @@
 use crate::locomotion::{Locomotion, StepReport, VelocityCommand};
 use crate::scenario::{ObjectSpec, Scenario};
 use arbornav_core::{
-    BodySnapshot, ObjectId, ObjectKind, Rect, RobotState, Vec2, Vec3, WorldSnapshot,
+    BodySnapshot, ObjectId, ObjectKind, Rect, RobotState, Vec2, Vec3, WorldSnapshot, wrap_angle,
 };
 use rapier3d::control::{
     CharacterAutostep, CharacterCollision, CharacterLength, KinematicCharacterController,
@@ -612,19 +612,4 @@ impl World {
 
 fn v3(x: f64, y: f64, z: f64) -> Vector {
     v(x, y, z)
-}
-
-/// The angle in (-π, π].
-pub(crate) fn wrap_angle(a: f64) -> f64 {
-    if !a.is_finite() {
-        return 0.0;
-    }
-    let t = std::f64::consts::TAU;
-    let mut r = a % t;
-    if r > std::f64::consts::PI {
-        r -= t;
-    } else if r <= -std::f64::consts::PI {
-        r += t;
-    }
-    r
 }

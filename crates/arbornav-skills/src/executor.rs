@@ -16,7 +16,7 @@
 //! be), left the feasible area, too high (the body could not step up), or timeout. A failed primitive leaves
 //! the world as the attempt left it. The planner sees only the task and the observations.
 
-use crate::skill::{SUBSTEPS, SkillGoal};
+use crate::skill::{SUBSTEPS, SkillGoal, half_extent_along};
 use crate::train::command_of_action;
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::{
@@ -304,7 +304,7 @@ impl PhysicsEnv {
                     yaw_rad: carrot_yaw,
                 }
             };
-            let yaw_err = crate::skill::wrap(yaw_rad - self.world.robot().yaw_rad).abs();
+            let yaw_err = arbornav_core::wrap_angle(yaw_rad - self.world.robot().yaw_rad).abs();
             let d = remaining + here.distance(carrot).min(self.config.carrot_m) + 0.3 * yaw_err;
             if d < best - 0.05 {
                 best = d;
@@ -419,7 +419,7 @@ impl PhysicsEnv {
 
     /// Where the robot stands to push a box of `size` at `at` along `dir`.
     fn approach_pose(&self, size: arbornav_core::Vec3, at: Vec2, dir: Vec2) -> Vec2 {
-        let half_along = (dir.x.abs() * size.x + dir.y.abs() * size.y) / 2.0;
+        let half_along = half_extent_along(size.x, size.y, dir);
         at - dir * (half_along + self.task.robot.length_m / 2.0 + APPROACH_GAP_M)
     }
 
@@ -459,7 +459,7 @@ impl PhysicsEnv {
                 if map.walk_path(robot, approach).is_none() {
                     return false;
                 }
-                let half_along = (dir.x.abs() * size.x + dir.y.abs() * size.y) / 2.0;
+                let half_along = half_extent_along(size.x, size.y, dir);
                 robot = *e - dir * (half_along + robot_half);
                 at = *e;
             }

@@ -7,7 +7,7 @@
 //! module stands in for that tracker. The planner never sees these values.
 
 use crate::SkillError;
-use arbornav_core::{ObjectId, SkillKind, Vec2, Vec3};
+use arbornav_core::{ObjectId, SkillKind, Vec2, Vec3, wrap_angle};
 use arbornav_sim::{Locomotion, World};
 use serde::{Deserialize, Serialize};
 
@@ -150,10 +150,9 @@ pub(crate) fn to_body(v: Vec2, yaw: f64) -> Vec2 {
     Vec2::new(c * v.x + s * v.y, -s * v.x + c * v.y)
 }
 
-pub(crate) fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    let r = (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI;
-    if r.is_finite() { r } else { 0.0 }
+/// Half the extent along the unit direction `u` of an axis-aligned footprint `size_x` × `size_y`, metres.
+pub(crate) fn half_extent_along(size_x: f64, size_y: f64, u: Vec2) -> f64 {
+    (u.x.abs() * size_x + u.y.abs() * size_y) / 2.0
 }
 
 fn clip_vec(v: Vec2, max: f64) -> Vec2 {
@@ -191,7 +190,7 @@ impl SkillGoal {
                 let rel = to_body(*target - here, yaw);
                 let dist = rel.length();
                 let rel = clip_vec(rel, TARGET_CLIP_M);
-                let err = wrap(*yaw_rad - yaw);
+                let err = wrap_angle(*yaw_rad - yaw);
                 let mut o = vec![rel.x, rel.y, dist.min(TARGET_CLIP_M), err.sin(), err.cos()];
                 o.extend(vel_parts);
                 o.extend(range_rays(world));
@@ -253,7 +252,7 @@ impl SkillGoal {
         let here = r.position_m.xy();
         Ok(match self {
             SkillGoal::Walk { target, yaw_rad } => {
-                here.distance(*target) + 0.3 * wrap(*yaw_rad - r.yaw_rad).abs()
+                here.distance(*target) + 0.3 * wrap_angle(*yaw_rad - r.yaw_rad).abs()
             }
             SkillGoal::Push { object, target } => {
                 Self::object(world, object)?.position_m.distance(*target)
@@ -273,7 +272,7 @@ impl SkillGoal {
         Ok(match self {
             SkillGoal::Walk { target, yaw_rad } => {
                 here.distance(*target) <= WALK_TOLERANCE_M
-                    && wrap(*yaw_rad - r.yaw_rad).abs() <= WALK_YAW_TOLERANCE_RAD
+                    && wrap_angle(*yaw_rad - r.yaw_rad).abs() <= WALK_YAW_TOLERANCE_RAD
             }
             SkillGoal::Push { object, target } => {
                 // At rest, too: a box still sliding ends somewhere else.
@@ -343,13 +342,5 @@ mod tests {
             assert_eq!(n.len(), l.obs_dim());
         }
         assert_eq!(SkillLayout::of(SkillKind::WalkTo).obs_dim(), 8 + RAYS);
-    }
-
-    #[test]
-    fn wrap_is_in_range() {
-        for a in [-10.0, -3.2, 0.0, 3.2, 10.0] {
-            let w = wrap(a);
-            assert!((-std::f64::consts::PI..std::f64::consts::PI).contains(&w));
-        }
     }
 }

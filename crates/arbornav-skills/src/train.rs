@@ -6,7 +6,7 @@
 //! stream seeded by `(seed, i)`, so the same seed and the same actions give the same observations and
 //! rewards, whatever the number of threads of the trainer.
 
-use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, max_episode_steps};
+use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, half_extent_along, max_episode_steps};
 use crate::{ACTION_SCALE, PHYSICS_HZ, Policy, SkillError};
 use arbornav_core::{ObjectId, ObjectKind, RobotState, SkillKind, Vec2, Vec3};
 use arbornav_sim::{Locomotion, ObjectSpec, Scenario, StartPose, VelocityCommand, World};
@@ -398,7 +398,7 @@ fn walk_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
             uniform(rng, 0.4, 1.2),
             uniform(rng, 0.15, 1.0),
         );
-        let half_along = (u.x.abs() * size.x + u.y.abs() * size.y) / 2.0;
+        let half_along = half_extent_along(size.x, size.y, u);
         let centre = target + u * (0.35 + uniform(rng, 0.03, 0.35) + half_along);
         let fp = arbornav_core::Rect::from_center(centre, size.x, size.y);
         if fp.distance_to_point(start) > 0.6 {
@@ -464,7 +464,7 @@ fn push_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
     let u = polar(dir);
     let dist = uniform(rng, 0.4, 2.5);
     let target = centre + u * dist;
-    let half_along = (u.x.abs() * size.x + u.y.abs() * size.y) / 2.0;
+    let half_along = half_extent_along(size.x, size.y, u);
     let back = half_along + 0.36 + uniform(rng, 0.03, 0.5);
     let lateral = uniform(rng, -0.15, 0.15);
     let start = centre - u * back + polar(dir + PI / 2.0) * lateral;
@@ -490,7 +490,7 @@ fn climb_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Rob
     let size_xy = Vec2::new(uniform(rng, 0.6, 2.0), uniform(rng, 0.6, 2.0));
     let dir = (rng.random::<f64>() * 4.0).floor() * PI / 2.0 + uniform(rng, -0.15, 0.15);
     let u = polar(dir + PI); // from the object towards the robot
-    let half_along = (u.x.abs() * size_xy.x + u.y.abs() * size_xy.y) / 2.0;
+    let half_along = half_extent_along(size_xy.x, size_xy.y, u);
     let half_across = (u.y.abs() * size_xy.x + u.x.abs() * size_xy.y) / 2.0;
     let lateral = uniform(rng, -1.0, 1.0) * (half_across - 0.2).max(0.0) * 0.7;
     let across = polar(dir + PI / 2.0);
