@@ -10,17 +10,19 @@ fn committed() -> PathBuf {
 }
 
 /// A scratch folder with copies of the committed files, edited by `edit`.
-fn scratch(name: &str, edit: impl FnOnce(&Path)) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("arbornav-policy-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+/// The folder is removed when the returned guard drops.
+fn scratch(name: &str, edit: impl FnOnce(&Path)) -> tempfile::TempDir {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("arbornav-policy-{name}-"))
+        .tempdir()
+        .expect("scratch dir");
     for entry in std::fs::read_dir(committed()).expect("policies/") {
         let p = entry.expect("entry").path();
         if let Some(f) = p.file_name() {
-            std::fs::copy(&p, dir.join(f)).expect("copy");
+            std::fs::copy(&p, dir.path().join(f)).expect("copy");
         }
     }
-    edit(&dir);
+    edit(dir.path());
     dir
 }
 
@@ -44,7 +46,7 @@ fn a_graph_of_the_wrong_input_size_names_the_file_and_the_shape() {
         let text = text.replace("\"push_to.onnx\"", "\"walk_to.onnx\"");
         std::fs::write(d.join("push_to.json"), text).expect("write");
     });
-    let e = Policy::load(&dir, SkillKind::PushTo).expect_err("wrong shape");
+    let e = Policy::load(dir.path(), SkillKind::PushTo).expect_err("wrong shape");
     let msg = e.to_string();
     let push = SkillLayout::of(SkillKind::PushTo).obs_dim();
     let walk = SkillLayout::of(SkillKind::WalkTo).obs_dim();
@@ -64,7 +66,7 @@ fn a_sidecar_with_another_layout_is_refused() {
         )
         .expect("write");
     });
-    let msg = Policy::load(&dir, SkillKind::ClimbOnto)
+    let msg = Policy::load(dir.path(), SkillKind::ClimbOnto)
         .expect_err("renamed observation")
         .to_string();
     assert!(
@@ -87,7 +89,7 @@ fn corrupt_and_truncated_graphs_are_errors() {
         let dir = scratch(name, |d| {
             std::fs::write(d.join("walk_to.onnx"), &bytes).expect("write")
         });
-        let msg = Policy::load(&dir, SkillKind::WalkTo)
+        let msg = Policy::load(dir.path(), SkillKind::WalkTo)
             .expect_err("corrupt graph")
             .to_string();
         assert!(msg.contains("walk_to.onnx"), "{name}: {msg}");
@@ -100,21 +102,23 @@ fn a_missing_or_broken_sidecar_is_an_error() {
         std::fs::write(d.join("push_to.json"), "{\"format\": 3").expect("write");
         std::fs::remove_file(d.join("climb_onto.json")).expect("remove");
     });
-    let msg = Policy::load(&dir, SkillKind::PushTo)
+    let msg = Policy::load(dir.path(), SkillKind::PushTo)
         .expect_err("broken")
         .to_string();
     assert!(
         msg.contains("push_to.json") && msg.contains("not a policy sidecar"),
         "{msg}"
     );
-    let msg = Policy::load(&dir, SkillKind::ClimbOnto)
+    let msg = Policy::load(dir.path(), SkillKind::ClimbOnto)
         .expect_err("missing")
         .to_string();
     assert!(
         msg.contains("climb_onto.json") && msg.contains("cannot read"),
         "{msg}"
     );
-    let msg = PolicySet::load_dir(&dir).expect_err("set").to_string();
+    let msg = PolicySet::load_dir(dir.path())
+        .expect_err("set")
+        .to_string();
     assert!(msg.contains(".json"), "{msg}");
 }
 
