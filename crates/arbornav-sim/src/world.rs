@@ -99,6 +99,13 @@ pub struct World {
 
 /// Largest move of a box, metres, that does not count as a new pose for the perception.
 const POSE_VERSION_STEP_M: f64 = 0.02;
+/// Skin of the character controller: the body's feet hover this far above what they stand on, metres.
+const CHARACTER_OFFSET_M: f64 = 0.01;
+/// Autostep lifts the body when its front meets a step, before it is over it: the tops a rise may land
+/// on are those within this of the body's footprint, metres.
+const STEP_REACH_M: f64 = 0.1;
+/// Slack of the step limit of a rise, metres.
+const LANDING_TOLERANCE_M: f64 = 0.02;
 /// The robot stands on a surface when its feet are within this of it, metres.
 const SUPPORT_TOLERANCE_M: f64 = 0.06;
 
@@ -373,10 +380,44 @@ impl World {
 
 /// The character controller of the robot body: absolute autostep at the climb limit (none when the gait
 /// does not step up), 1 cm skin, slides.
+/// Whether the body's footprint (centre, heading `yaw`, half extents `half`) overlaps `rect` by more than
+/// `margin` (separating axes: the rectangle's two and the body's two).
+fn body_overlaps(centre: Vec2, yaw: f64, half: Vec2, rect: &Rect, margin: f64) -> bool {
+    let (s, c) = yaw.sin_cos();
+    let fwd = Vec2::new(c, s);
+    let left = Vec2::new(-s, c);
+    let body: [Vec2; 4] = [
+        centre + fwd * half.x + left * half.y,
+        centre + fwd * half.x - left * half.y,
+        centre - fwd * half.x + left * half.y,
+        centre - fwd * half.x - left * half.y,
+    ];
+    let rc: [Vec2; 4] = [
+        rect.min,
+        Vec2::new(rect.max.x, rect.min.y),
+        rect.max,
+        Vec2::new(rect.min.x, rect.max.y),
+    ];
+    let span = |pts: &[Vec2; 4], axis: Vec2| {
+        pts.iter()
+            .map(|p| p.dot(axis))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
+                (lo.min(d), hi.max(d))
+            })
+    };
+    [Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0), fwd, left]
+        .into_iter()
+        .all(|axis| {
+            let (a0, a1) = span(&body, axis);
+            let (b0, b1) = span(&rc, axis);
+            a0 < b1 - margin && b0 < a1 - margin
+        })
+}
+
 fn character_controller(max_step_m: f64, step_up: bool) -> KinematicCharacterController {
     KinematicCharacterController {
         up: Vector::Z,
-        offset: CharacterLength::Absolute(0.01),
+        offset: CharacterLength::Absolute(CHARACTER_OFFSET_M as f32),
         slide: true,
         autostep: step_up.then_some(CharacterAutostep {
             max_height: CharacterLength::Absolute(max_step_m as f32),
@@ -452,6 +493,11 @@ impl World {
                 |c| collisions.push(c),
             )
         };
+        let mut movement = movement;
+        if !self.rise_within_step(&start, yaw, &movement.translation, loco.limits.max_step_m) {
+            // The body is stopped where it is for this step, like one blocked by the box it ran into.
+            movement.translation = Vector::new(0.0, 0.0, movement.translation.z.min(0.0));
+        }
         if movement.grounded {
             loco.vertical_m_s = 0.0;
         }
@@ -485,6 +531,64 @@ impl World {
             blocked: !collisions.is_empty() && moved_m + 1e-4 < wanted_m * 0.9,
             pressed,
         }
+    }
+
+    /// Whether a move of the body from `start` (turned to `yaw`) by `translation` may stand: a move that
+    /// does not rise may; a rise may lift the feet at most `max_step_m` above the highest top at or below
+    /// them (the ground, or an object under or just ahead of the body's footprint). Rapier's autostep
+    /// alone does not ensure that: a body wedged between two 0.30 m boxes was lifted 0.26 m, onto
+    /// neither, then slid up the last 4 cm onto one of them.
+    fn rise_within_step(
+        &self,
+        start: &Pose,
+        yaw: f64,
+        translation: &Vector,
+        max_step_m: f64,
+    ) -> bool {
+        let rise = f64::from(translation.z);
+        if rise <= 1e-3 {
+            return true;
+        }
+        let half = Vec3::new(
+            self.robot_size_m.x / 2.0,
+            self.robot_size_m.y / 2.0,
+            self.robot_size_m.z / 2.0,
+        );
+        // Feet (less the controller's 1 cm skin) before and after the move.
+        let feet_before = f64::from(start.translation.z) - half.z - CHARACTER_OFFSET_M;
+        let feet_after = feet_before + rise;
+        let centre = Vec2::new(
+            f64::from(start.translation.x + translation.x),
+            f64::from(start.translation.y + translation.y),
+        );
+        let (s, c) = yaw.sin_cos();
+        let ext = Vec2::new(
+            (half.x * c).abs() + (half.y * s).abs(),
+            (half.x * s).abs() + (half.y * c).abs(),
+        );
+        let body = Rect {
+            min: centre - ext,
+            max: centre + ext,
+        };
+        let tops: Vec<f64> = self
+            .objects
+            .values()
+            .filter(|o| o.footprint().overlaps(&body.inflate(STEP_REACH_M), 0.0))
+            .map(TruthObject::top_m)
+            .collect();
+        // The top the body rises from: the highest one at or below its feet (the ground if none).
+        let from = tops
+            .iter()
+            .copied()
+            .filter(|t| *t <= feet_before + LANDING_TOLERANCE_M)
+            .fold(0.0, f64::max);
+        // A rise that leaves the feet below the top of an object the body overlaps puts it inside that
+        // object (autostep lifted it the step limit, not onto the box's top).
+        let inside = self.objects.values().any(|o| {
+            o.top_m() > feet_after + LANDING_TOLERANCE_M
+                && body_overlaps(centre, yaw, Vec2::new(half.x, half.y), &o.footprint(), 0.01)
+        });
+        !inside && feet_after <= from + max_step_m + LANDING_TOLERANCE_M
     }
 
     /// Pushes the dynamic boxes the body ran into. Per box and step, the body applies along the contact

@@ -154,3 +154,75 @@ fn dynamics_are_deterministic() {
     };
     assert_eq!(run(), run());
 }
+
+/// Two 0.30 m boxes meeting at an inside corner, as S4's brown and yellow boxes once stood, and the
+/// robot in front of the corner: however it is driven into the corner, it stays on the ground (Rapier's
+/// autostep alone once lifted it 0.26 m there and slid it onto one of them).
+#[test]
+fn cannot_climb_0_30_m_boxes_from_the_corner_between_them() {
+    let text = r#"
+name = "corner"
+instruction = "test"
+[bounds]
+min = [0.0, 0.0]
+max = [10.0, 5.0]
+[goal]
+object = "platform"
+[robot]
+start = { x = 4.09, y = 2.0, yaw_deg = -20.6 }
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [0.5, 0.5, 0.4]
+position_m = [9.7, 4.7]
+[[objects]]
+id = "brown"
+kind = "box"
+colour = "brown"
+size_m = [0.6, 0.6, 0.3]
+position_m = [3.94, 2.58]
+mass_kg = 12.0
+[[objects]]
+id = "yellow"
+kind = "box"
+colour = "yellow"
+size_m = [0.6, 0.6, 0.3]
+position_m = [4.70, 2.25]
+mass_kg = 10.0
+"#;
+    let scenario = Scenario::from_toml_str(text, "test").expect("valid test scenario");
+    let mut highest: f64 = 0.0;
+    for (k, (forward, lateral, yaw_rate)) in [
+        (0.3, 0.0, 0.0),
+        (0.3, 0.2, 0.4),
+        (0.2, -0.2, -0.4),
+        (0.5, 0.1, 0.8),
+        (0.1, 0.3, -0.8),
+        (0.4, -0.1, 1.2),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut world = World::new(&scenario);
+        let mut loco = Locomotion::default();
+        for i in 0..400 {
+            // Into the corner (north-east), turning back and forth.
+            let sway = if (i / 50) % 2 == 0 { 1.0 } else { -1.0 };
+            world.step_robot(
+                &mut loco,
+                VelocityCommand::new(forward, lateral * sway, yaw_rate * sway),
+                0.02,
+            );
+            let r = world.robot();
+            highest = highest.max(r.position_m.z);
+            assert!(
+                r.standing_on.is_none(),
+                "drive {k}, step {i}: the robot got onto {:?} at {:?}",
+                r.standing_on,
+                r.position_m
+            );
+        }
+    }
+    assert!(highest < 0.27, "the feet rose to {highest:.3} m");
+}
