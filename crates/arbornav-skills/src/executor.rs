@@ -21,7 +21,7 @@ use crate::train::command_of_action;
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::{
     Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
-    Primitive, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, WorldSnapshot,
+    Primitive, Rect, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, WorldSnapshot,
     point_in_polygon,
 };
 use arbornav_sim::{Locomotion, Perception, Scenario, VelocityCommand, World};
@@ -64,8 +64,40 @@ const NEAR_END_STALL_S: f64 = 1.5;
 const BOX_CLEARANCE_M: f64 = 0.25;
 const APPROACH_RUN_IN_M: f64 = 0.35;
 
+/// A push route whose box passes every other object this far away is safe from catching a corner,
+/// metres (the push policy holds a box's line within a few centimetres).
+const SWEEP_CLEARANCE_M: f64 = 0.04;
+
+/// Offsets, metres, of the ends a push route may be moved to (within the push tolerance of 0.1 m) to
+/// give the box room; no offset first.
+const END_OFFSETS_M: [(f64, f64); 13] = [
+    (0.0, 0.0),
+    (0.03, 0.0),
+    (-0.03, 0.0),
+    (0.0, 0.03),
+    (0.0, -0.03),
+    (0.06, 0.0),
+    (-0.06, 0.0),
+    (0.0, 0.06),
+    (0.0, -0.06),
+    (0.04, 0.04),
+    (0.04, -0.04),
+    (-0.04, 0.04),
+    (-0.04, -0.04),
+];
+
+/// The shortest leg of an L-shaped push route the executor makes up, metres (more than the push
+/// tolerance of 0.1 m, or the leg would be done before it starts).
+const MIN_LEG_M: f64 = 0.15;
+
 /// A box that moved more than this while the robot walked to push it gets its route chosen again, metres.
 const REROUTE_M: f64 = 0.08;
+
+/// A climb from the ground (from a step) facing farther than this from the side it climbs turns first,
+/// to within `CLIMB_TURN_TO_RAD`, radians (the climb policy's training ranges: 0.5 and 0.3).
+const CLIMB_FACING_GROUND_RAD: f64 = 0.5;
+const CLIMB_FACING_STEP_RAD: f64 = 0.3;
+const CLIMB_TURN_TO_RAD: f64 = 0.15;
 
 /// Farthest the robot's centre may be from an object's footprint for climb_onto to start, metres.
 const CLIMB_START_MAX_M: f64 = 0.9;
@@ -155,7 +187,6 @@ impl PhysicsEnv {
         self.map_with(None, 0.0)
     }
 
-    /// The map with one box placed elsewhere (to check the legs of a push before doing them).
     /// The map with one box placed elsewhere (to check the legs of a push before doing them) and grown by
     /// `grow_m` on every side (to walk round it with room to turn).
     fn map_with(&self, moved: Option<(&ObjectId, Vec2)>, grow_m: f64) -> SceneModel {
@@ -423,24 +454,52 @@ impl PhysicsEnv {
         at - dir * (half_along + self.task.robot.length_m / 2.0 + APPROACH_GAP_M)
     }
 
-    /// The legs (box waypoints after the start) of a push: the route the rules chose if the robot's body
-    /// (longer than the disc the rules plan with) can reach every leg's approach pose, else the first of
-    /// the two L-shaped routes and the straight one that it can reach and whose legs the rules accept.
+    /// The legs (box waypoints after the start) of a push.
+    ///
+    /// The rules plan a box's route with a 2 cm gap to what it passes, and a push stops within 10 cm of
+    /// its target: a leg that slides the box along a face that close catches the face's corner. So the
+    /// candidates are the route the rules chose, then the two L-shaped routes and the straight one, each
+    /// to the target and to ends moved by up to 6 cm (within the push tolerance). Routes whose box keeps
+    /// [`SWEEP_CLEARANCE_M`] from everything it passes come first, fewest legs first (each leg is a walk
+    /// round the box), in that order; then the rest, most clearance first. The first of them that the
+    /// robot's body (longer than the disc the rules plan with) can push, and whose legs the rules accept,
+    /// is taken.
     fn choose_route(&self, object: &ObjectId, start: Vec2, planned: &[Vec2]) -> Vec<Vec2> {
         let Some(&end) = planned.last() else {
             return Vec::new();
         };
         let planned_legs: Vec<Vec2> = planned.iter().skip(1).copied().collect();
-        let d = end - start;
-        let mut candidates = vec![planned_legs.clone()];
-        if d.x.abs() > 0.05 && d.y.abs() > 0.05 {
-            candidates.push(vec![start + Vec2::new(d.x, 0.0), end]);
-            candidates.push(vec![start + Vec2::new(0.0, d.y), end]);
-        }
-        candidates.push(vec![end]);
         let Some(size) = self.world.object(object).map(|o| o.size_m) else {
             return planned_legs;
         };
+        let mut candidates = vec![planned_legs.clone()];
+        for (dx, dy) in END_OFFSETS_M {
+            let e = end + Vec2::new(dx, dy);
+            let d = e - start;
+            // A leg shorter than the push tolerance would be done before it starts.
+            if d.x.abs() >= MIN_LEG_M && d.y.abs() >= MIN_LEG_M {
+                candidates.push(vec![start + Vec2::new(d.x, 0.0), e]);
+                candidates.push(vec![start + Vec2::new(0.0, d.y), e]);
+            }
+            candidates.push(vec![e]);
+        }
+        // Routes that keep the box SWEEP_CLEARANCE_M from what it passes come first, fewest legs first
+        // (every leg is a walk round the box); then the others, most clearance first.
+        let mut ranked: Vec<(bool, f64, usize, usize)> = candidates
+            .iter()
+            .enumerate()
+            .map(|(i, legs)| {
+                let c = self.sweep_clearance(object, size, start, legs);
+                (c >= SWEEP_CLEARANCE_M, c, legs.len(), i)
+            })
+            .collect();
+        ranked.sort_by(|a, b| {
+            b.0.cmp(&a.0).then(if a.0 {
+                a.2.cmp(&b.2).then(a.3.cmp(&b.3))
+            } else {
+                b.1.total_cmp(&a.1).then(a.2.cmp(&b.2)).then(a.3.cmp(&b.3))
+            })
+        });
         let robot_half = self.task.robot.length_m / 2.0;
         let feasible = |legs: &[Vec2]| {
             let mut at = start;
@@ -465,10 +524,59 @@ impl PhysicsEnv {
             }
             true
         };
-        candidates
-            .into_iter()
+        ranked
+            .iter()
+            .map(|r| &candidates[r.3])
             .find(|legs| feasible(legs))
+            .cloned()
             .unwrap_or(planned_legs)
+    }
+
+    /// The smallest side gap, metres, between the box `object` (of `size`) pushed from `start` along
+    /// `legs` and any other object the robot knows that it passes, sampled every 5 cm. Footprints are
+    /// axis-aligned, so a leg runs along its main axis: at each sample, an object whose extent along that
+    /// axis overlaps the box's counts with the gap across it (negative where they overlap across it too:
+    /// a corner the box would catch). An object ahead that the box stops short of does not count: a box
+    /// pushed beside an object ends close to it on purpose.
+    fn sweep_clearance(
+        &self,
+        object: &ObjectId,
+        size: arbornav_core::Vec3,
+        start: Vec2,
+        legs: &[Vec2],
+    ) -> f64 {
+        let others: Vec<Rect> = self
+            .world
+            .objects()
+            .filter(|o| o.id != *object && self.perception.knows(&o.id))
+            .map(|o| o.footprint())
+            .collect();
+        // Separation of two intervals: positive apart, negative the overlap.
+        let sep = |a: (f64, f64), b: (f64, f64)| (b.0 - a.1).max(a.0 - b.1);
+        let mut clearance = f64::INFINITY;
+        let mut at = start;
+        for &e in legs {
+            let d = e - at;
+            if d.length() < 1e-9 {
+                continue;
+            }
+            let along_x = d.x.abs() >= d.y.abs();
+            let samples = ((d.length() / 0.05).ceil() as usize).max(1);
+            for k in 1..=samples {
+                let b = Rect::from_center(at + d * (k as f64 / samples as f64), size.x, size.y);
+                for o in &others {
+                    let sx = sep((b.min.x, b.max.x), (o.min.x, o.max.x));
+                    let sy = sep((b.min.y, b.max.y), (o.min.y, o.max.y));
+                    let (s_along, s_across) = if along_x { (sx, sy) } else { (sy, sx) };
+                    // Overlapping along the push by more than a millimetre: the box is beside it.
+                    if s_along < -1e-3 {
+                        clearance = clearance.min(s_across);
+                    }
+                }
+            }
+            at = e;
+        }
+        clearance
     }
 
     fn box_position(&self, id: &ObjectId) -> Result<Vec2, Failure> {
@@ -513,6 +621,22 @@ impl PhysicsEnv {
             })?;
         let what = format!("the {side} side of {object}");
         self.follow(&path, yaw, &what)
+    }
+
+    /// Turns the body on the spot to heading `yaw` within `within_rad` (at most 4 s).
+    fn turn_to(&mut self, yaw: f64, within_rad: f64) {
+        self.loco.step_up = true;
+        let max = self.loco.limits.max_yaw_rate_rad_s;
+        for _ in 0..40 {
+            let err = arbornav_core::wrap_angle(yaw - self.world.robot().yaw_rad);
+            if err.abs() <= within_rad {
+                break;
+            }
+            // Slow down into the heading: the yaw rate tracks 2 rad/s per radian of error.
+            let rate = (2.0 * err).clamp(-max, max);
+            self.physics_steps(VelocityCommand::new(0.0, 0.0, rate), SUBSTEPS, None);
+        }
+        self.settle();
     }
 
     /// Backs the body 0.3 m away from the box it has just pushed (before walking round it to push in
@@ -626,6 +750,27 @@ impl PhysicsEnv {
         let goal = SkillGoal::Climb {
             object: object.clone(),
         };
+        // The climb policy was trained facing the side of what it climbs (within 0.5 rad on the ground,
+        // 0.3 rad from a step): a robot facing farther off, as after climbing one box from another
+        // side, turns on the spot first.
+        if let Some(o) = self.world.object(object) {
+            let r = self.world.robot();
+            let rel = r.position_m.xy() - o.position_m;
+            let facing = if rel.x.abs() * o.size_m.y >= rel.y.abs() * o.size_m.x {
+                Vec2::new(-rel.x.signum(), 0.0)
+            } else {
+                Vec2::new(0.0, -rel.y.signum())
+            };
+            let limit = if r.standing_on.is_some() {
+                CLIMB_FACING_STEP_RAD
+            } else {
+                CLIMB_FACING_GROUND_RAD
+            };
+            let yaw = facing.y.atan2(facing.x);
+            if arbornav_core::wrap_angle(yaw - r.yaw_rad).abs() > limit {
+                self.turn_to(yaw, CLIMB_TURN_TO_RAD);
+            }
+        }
         let start_z = self.world.robot().position_m.z;
         let start_s = self.time_s;
         let timeout_s = 15.0;
