@@ -689,7 +689,7 @@ impl PhysicsEnv {
             if contact_s >= self.config.immovable_after_s {
                 // A box jammed against another object does not move either; the robot sees what it
                 // touches, so that is not taken for an immovable box.
-                if let Some(other) = self.jammed_against(object) {
+                if let Some(other) = self.jammed_against(object, dir) {
                     return Err(failure(
                         FailureReason::Blocked,
                         format!(
@@ -816,13 +816,33 @@ impl PhysicsEnv {
         }
     }
 
-    /// The object (its id if the robot knows it) that the box `id` touches, within 3 cm, if any.
-    fn jammed_against(&self, id: &ObjectId) -> Option<String> {
-        let fp = self.world.object(id)?.footprint();
+    /// The object (its id if the robot knows it) that the box `id`, pushed along `dir`, runs into: one
+    /// within 3 cm of its leading face and overlapping it across the push, if any. An object touching the
+    /// box from the side does not hold it (box rotations are locked, and a side contact pushes across
+    /// the push, not against it).
+    fn jammed_against(&self, id: &ObjectId, dir: Vec2) -> Option<String> {
+        let b = self.world.object(id)?.footprint();
+        let along_x = dir.x.abs() >= dir.y.abs();
+        let forward = if along_x { dir.x } else { dir.y } >= 0.0;
         self.world
             .objects()
             .filter(|o| o.id != *id)
-            .find(|o| o.footprint().gap(&fp) < 0.03)
+            .find(|o| {
+                let f = o.footprint();
+                let (b_lo, b_hi, o_lo, o_hi) = if along_x {
+                    (b.min.x, b.max.x, f.min.x, f.max.x)
+                } else {
+                    (b.min.y, b.max.y, f.min.y, f.max.y)
+                };
+                let (c_lo, c_hi, p_lo, p_hi) = if along_x {
+                    (b.min.y, b.max.y, f.min.y, f.max.y)
+                } else {
+                    (b.min.x, b.max.x, f.min.x, f.max.x)
+                };
+                let ahead_gap = if forward { o_lo - b_hi } else { b_lo - o_hi };
+                let across = c_lo.max(p_lo) < c_hi.min(p_hi);
+                across && (-0.05..0.03).contains(&ahead_gap)
+            })
             .map(|o| {
                 if self.perception.knows(&o.id) {
                     o.id.to_string()
@@ -1001,5 +1021,31 @@ mod tests {
         let (c, _, rest) = carrot_on(&path, &mut seg, Vec2::new(1.0, 1.9), 0.8);
         assert_eq!((c, rest), (Vec2::new(1.0, 2.0), 0.0));
         assert_eq!(seg, 1);
+    }
+
+    /// A box is jammed by what its leading face runs into, not by what touches it from the side.
+    #[test]
+    fn a_box_is_jammed_only_by_what_is_ahead_of_it() {
+        let boxed = |id: &str, x: f64, y: f64| {
+            format!(
+                "[[objects]]\nid = \"{id}\"\nkind = \"box\"\ncolour = \"red\"\nsize_m = [0.6, 0.6, 0.2]\nposition_m = [{x}, {y}]\n"
+            )
+        };
+        let text = format!(
+            "name = \"jam\"\ninstruction = \"test\"\n[bounds]\nmin = [0.0, 0.0]\nmax = [10.0, 6.0]\n\
+             [goal]\nobject = \"platform\"\n[robot]\nstart = {{ x = 1.0, y = 1.0, yaw_deg = 0.0 }}\n\
+             [[objects]]\nid = \"platform\"\nkind = \"platform\"\ncolour = \"white\"\n\
+             size_m = [1.0, 1.0, 0.4]\nposition_m = [9.0, 5.0]\n{}{}{}",
+            boxed("pushed", 4.0, 3.0),
+            boxed("east", 4.61, 3.1),
+            boxed("north", 3.8, 3.61),
+        );
+        let scenario = Scenario::from_toml_str(&text, "test").expect("scenario");
+        let env = PhysicsEnv::new(&scenario, 0, PolicySet::builtin().expect("policies"));
+        let id = ObjectId::from("pushed");
+        assert!(env.jammed_against(&id, Vec2::new(1.0, 0.0)).is_some());
+        assert!(env.jammed_against(&id, Vec2::new(0.0, 1.0)).is_some());
+        assert!(env.jammed_against(&id, Vec2::new(-1.0, 0.0)).is_none());
+        assert!(env.jammed_against(&id, Vec2::new(0.0, -1.0)).is_none());
     }
 }
