@@ -683,7 +683,8 @@ impl World {
             return;
         };
         let centre = Vec3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z));
-        let feet_z = centre.z - self.robot_size_m.z / 2.0;
+        // The controller keeps the body its 1 cm skin above what it stands on: the feet are on the surface.
+        let feet_z = centre.z - self.robot_size_m.z / 2.0 - CHARACTER_OFFSET_M;
         self.robot.position_m = Vec3::new(centre.x, centre.y, feet_z);
         self.robot.yaw_rad = wrap_angle(yaw_rad);
         self.robot.standing_on = self
