@@ -165,6 +165,14 @@ impl Rect {
         let dy = (self.min.y - p.y).max(0.0).max(p.y - self.max.y);
         dx.hypot(dy)
     }
+    /// Separation from `o` along each axis: the gap between their extents where positive, the overlap
+    /// (negated) where not.
+    pub fn separation(&self, o: &Rect) -> Vec2 {
+        Vec2::new(
+            (o.min.x - self.max.x).max(self.min.x - o.max.x),
+            (o.min.y - self.max.y).max(self.min.y - o.max.y),
+        )
+    }
     /// Euclidean gap between two rectangles (0 if they touch or overlap).
     pub fn gap(&self, o: &Rect) -> f64 {
         let dx = (self.min.x - o.max.x).max(0.0).max(o.min.x - self.max.x);
@@ -263,6 +271,14 @@ mod tests {
         assert!(point_in_polygon(Vec2::new(0.0, 1.0), &sq));
         assert!(!point_in_polygon(Vec2::new(3.0, 1.0), &sq));
         assert!((distance_to_polygon_boundary(Vec2::new(1.0, 0.5), &sq) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rect_separation_per_axis() {
+        let a = Rect::from_center(Vec2::new(0.0, 0.0), 2.0, 2.0);
+        let b = Rect::from_center(Vec2::new(3.0, 0.5), 2.0, 2.0);
+        assert_eq!(a.separation(&b), Vec2::new(1.0, -1.5));
+        assert_eq!(b.separation(&a), a.separation(&b));
     }
 
     #[test]

@@ -378,8 +378,6 @@ impl World {
     }
 }
 
-/// The character controller of the robot body: absolute autostep at the climb limit (none when the gait
-/// does not step up), 1 cm skin, slides.
 /// Whether the body's footprint (centre, heading `yaw`, half extents `half`) overlaps `rect` by more than
 /// `margin` (separating axes: the rectangle's two and the body's two).
 fn body_overlaps(centre: Vec2, yaw: f64, half: Vec2, rect: &Rect, margin: f64) -> bool {
@@ -414,6 +412,8 @@ fn body_overlaps(centre: Vec2, yaw: f64, half: Vec2, rect: &Rect, margin: f64) -
         })
 }
 
+/// The character controller of the robot body: absolute autostep at the climb limit (none when the gait
+/// does not step up), 1 cm skin, slides.
 fn character_controller(max_step_m: f64, step_up: bool) -> KinematicCharacterController {
     KinematicCharacterController {
         up: Vector::Z,

@@ -485,11 +485,17 @@ impl PhysicsEnv {
         }
         // Routes that keep the box SWEEP_CLEARANCE_M from what it passes come first, fewest legs first
         // (every leg is a walk round the box); then the others, most clearance first.
+        let others: Vec<Rect> = self
+            .world
+            .objects()
+            .filter(|o| o.id != *object && self.perception.knows(&o.id))
+            .map(|o| o.footprint())
+            .collect();
         let mut ranked: Vec<(bool, f64, usize, usize)> = candidates
             .iter()
             .enumerate()
             .map(|(i, legs)| {
-                let c = self.sweep_clearance(object, size, start, legs);
+                let c = sweep_clearance(&others, size, start, legs);
                 (c >= SWEEP_CLEARANCE_M, c, legs.len(), i)
             })
             .collect();
@@ -530,53 +536,6 @@ impl PhysicsEnv {
             .find(|legs| feasible(legs))
             .cloned()
             .unwrap_or(planned_legs)
-    }
-
-    /// The smallest side gap, metres, between the box `object` (of `size`) pushed from `start` along
-    /// `legs` and any other object the robot knows that it passes, sampled every 5 cm. Footprints are
-    /// axis-aligned, so a leg runs along its main axis: at each sample, an object whose extent along that
-    /// axis overlaps the box's counts with the gap across it (negative where they overlap across it too:
-    /// a corner the box would catch). An object ahead that the box stops short of does not count: a box
-    /// pushed beside an object ends close to it on purpose.
-    fn sweep_clearance(
-        &self,
-        object: &ObjectId,
-        size: arbornav_core::Vec3,
-        start: Vec2,
-        legs: &[Vec2],
-    ) -> f64 {
-        let others: Vec<Rect> = self
-            .world
-            .objects()
-            .filter(|o| o.id != *object && self.perception.knows(&o.id))
-            .map(|o| o.footprint())
-            .collect();
-        // Separation of two intervals: positive apart, negative the overlap.
-        let sep = |a: (f64, f64), b: (f64, f64)| (b.0 - a.1).max(a.0 - b.1);
-        let mut clearance = f64::INFINITY;
-        let mut at = start;
-        for &e in legs {
-            let d = e - at;
-            if d.length() < 1e-9 {
-                continue;
-            }
-            let along_x = d.x.abs() >= d.y.abs();
-            let samples = ((d.length() / 0.05).ceil() as usize).max(1);
-            for k in 1..=samples {
-                let b = Rect::from_center(at + d * (k as f64 / samples as f64), size.x, size.y);
-                for o in &others {
-                    let sx = sep((b.min.x, b.max.x), (o.min.x, o.max.x));
-                    let sy = sep((b.min.y, b.max.y), (o.min.y, o.max.y));
-                    let (s_along, s_across) = if along_x { (sx, sy) } else { (sy, sx) };
-                    // Overlapping along the push by more than a millimetre: the box is beside it.
-                    if s_along < -1e-3 {
-                        clearance = clearance.min(s_across);
-                    }
-                }
-            }
-            at = e;
-        }
-        clearance
     }
 
     fn box_position(&self, id: &ObjectId) -> Result<Vec2, Failure> {
@@ -756,11 +715,9 @@ impl PhysicsEnv {
         if let Some(o) = self.world.object(object) {
             let r = self.world.robot();
             let rel = r.position_m.xy() - o.position_m;
-            let facing = if rel.x.abs() * o.size_m.y >= rel.y.abs() * o.size_m.x {
-                Vec2::new(-rel.x.signum(), 0.0)
-            } else {
-                Vec2::new(0.0, -rel.y.signum())
-            };
+            // The side the robot is beside, with the footprint's extents taken into account.
+            let side = side_facing(Vec2::new(rel.x / o.size_m.x, rel.y / o.size_m.y));
+            let facing = side.normal() * -1.0;
             let limit = if r.standing_on.is_some() {
                 CLIMB_FACING_STEP_RAD
             } else {
@@ -829,19 +786,15 @@ impl PhysicsEnv {
             .filter(|o| o.id != *id)
             .find(|o| {
                 let f = o.footprint();
-                let (b_lo, b_hi, o_lo, o_hi) = if along_x {
-                    (b.min.x, b.max.x, f.min.x, f.max.x)
-                } else {
-                    (b.min.y, b.max.y, f.min.y, f.max.y)
+                let (lead, face) = match (along_x, forward) {
+                    (true, true) => (b.max.x, f.min.x),
+                    (true, false) => (-b.min.x, -f.max.x),
+                    (false, true) => (b.max.y, f.min.y),
+                    (false, false) => (-b.min.y, -f.max.y),
                 };
-                let (c_lo, c_hi, p_lo, p_hi) = if along_x {
-                    (b.min.y, b.max.y, f.min.y, f.max.y)
-                } else {
-                    (b.min.x, b.max.x, f.min.x, f.max.x)
-                };
-                let ahead_gap = if forward { o_lo - b_hi } else { b_lo - o_hi };
-                let across = c_lo.max(p_lo) < c_hi.min(p_hi);
-                across && (-0.05..0.03).contains(&ahead_gap)
+                let s = b.separation(&f);
+                let across = if along_x { s.y } else { s.x };
+                across < 0.0 && (-0.05..0.03).contains(&(face - lead))
             })
             .map(|o| {
                 if self.perception.knows(&o.id) {
@@ -947,6 +900,38 @@ fn carrot_on(path: &[Vec2], seg: &mut usize, here: Vec2, ahead_m: f64) -> (Vec2,
             return (last, u.y.atan2(u.x), 0.0);
         }
     }
+}
+
+/// The smallest side gap, metres, between a box of `size` pushed from `start` along `legs` and the
+/// footprints `others` that it passes, sampled every 5 cm. Footprints are axis-aligned, so a leg runs along
+/// its main axis: at each sample, an object whose extent along that axis overlaps the box's counts with
+/// the gap across it (negative where they overlap across it too: a corner the box would catch). An
+/// object ahead that the box stops short of does not count: a box pushed beside an object ends close to
+/// it on purpose.
+fn sweep_clearance(others: &[Rect], size: arbornav_core::Vec3, start: Vec2, legs: &[Vec2]) -> f64 {
+    let mut clearance = f64::INFINITY;
+    let mut at = start;
+    for &e in legs {
+        let d = e - at;
+        if d.length() < 1e-9 {
+            continue;
+        }
+        let along_x = d.x.abs() >= d.y.abs();
+        let samples = ((d.length() / 0.05).ceil() as usize).max(1);
+        for k in 1..=samples {
+            let b = Rect::from_center(at + d * (k as f64 / samples as f64), size.x, size.y);
+            for o in others {
+                let s = b.separation(o);
+                let (s_along, s_across) = if along_x { (s.x, s.y) } else { (s.y, s.x) };
+                // Overlapping along the push by more than a millimetre: the box is beside it.
+                if s_along < -1e-3 {
+                    clearance = clearance.min(s_across);
+                }
+            }
+        }
+        at = e;
+    }
+    clearance
 }
 
 /// The side of a box whose outward normal is closest to `outward`.
