@@ -73,6 +73,27 @@ pub struct BenchOutcome {
     pub resumed: usize,
 }
 
+/// Results, resumption and episode seeds are keyed by a scenario's `name`: two scenarios of one name
+/// would be merged into one row and share their seeds, so that is refused before anything runs.
+fn check_unique_names(scenarios: &[Arc<Scenario>]) -> Result<()> {
+    let mut by_name: BTreeMap<&str, &str> = BTreeMap::new();
+    for sc in scenarios {
+        if let Some(first) = by_name.insert(sc.name.as_str(), sc.origin.as_str()) {
+            if first == sc.origin {
+                anyhow::bail!("scenario `{}` ({first}) is listed twice", sc.name);
+            }
+            anyhow::bail!(
+                "two scenarios are named `{}`: {first} and {}; results and episode seeds are keyed by a \
+                 scenario's name, so each scenario of a benchmark needs a name of its own (change `name` in \
+                 one of the files)",
+                sc.name,
+                sc.origin
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Runs the benchmark. `interrupt` turning `true` stops starting episodes and cancels those in flight (their
 /// recordings are closed so they stay readable; their lines are not written, so `--resume` reruns them).
 pub async fn run_benchmark(
@@ -82,6 +103,7 @@ pub async fn run_benchmark(
     mut interrupt: watch::Receiver<bool>,
 ) -> Result<BenchOutcome> {
     let started = Instant::now();
+    check_unique_names(&cfg.scenarios)?;
     std::fs::create_dir_all(&cfg.out_dir)
         .with_context(|| format!("cannot create output folder {}", cfg.out_dir.display()))?;
     if cfg.record {
