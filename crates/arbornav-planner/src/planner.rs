@@ -506,6 +506,8 @@ impl Episode<'_, '_> {
         } else {
             1
         };
+        // Proposals in a row that left no executable plan; a proposal that gave one (an exploring plan
+        // that ran to its end included) starts the count again.
         let mut stalls = 0;
         if let Replan::Empty = self.grow(k, None).await? {
             stalls += 1;
@@ -524,12 +526,14 @@ impl Episode<'_, '_> {
                 }
                 if stalls >= self.cfg().max_stalls {
                     return Ok(format!(
-                        "planner gave up: no executable plan after {stalls} proposals"
+                        "planner gave up: no executable plan after {stalls} proposals in a row"
                     ));
                 }
-                stalls += 1;
                 self.replanned("no executable plan left");
-                self.grow(k, None).await?;
+                match self.grow(k, None).await? {
+                    Replan::Empty => stalls += 1,
+                    Replan::Done => stalls = 0,
+                }
                 continue;
             };
             let outcome = self.execute(env, next)?;
@@ -634,7 +638,11 @@ impl Episode<'_, '_> {
                 None => {
                     self.learned.insert(object.clone(), Movability::Movable);
                 }
-                Some(FailureReason::Immovable) => {
+                // A box that has moved is movable: a later push that does not move it was held by
+                // something (a jam), which does not make the box immovable.
+                Some(FailureReason::Immovable)
+                    if self.learned.get(object) != Some(&Movability::Movable) =>
+                {
                     self.learned.insert(object.clone(), Movability::Immovable);
                 }
                 Some(_) => {}
@@ -850,7 +858,12 @@ impl Episode<'_, '_> {
                 );
             }
             let complete = checked.complete;
-            let rejected = checked.rejected.join("; ");
+            // An incomplete answer always says why, so that the repair turn carries a reason.
+            let rejected = if checked.rejected.is_empty() {
+                "the answer gave nothing usable".to_owned()
+            } else {
+                checked.rejected.join("; ")
+            };
             all_rejected.extend(
                 checked
                     .rejected
@@ -936,7 +949,7 @@ impl Episode<'_, '_> {
         };
         let check = |ep: &Self, v: &Value, k: u32| {
             let p = check_proposals(v, &ep.checker(&scene), k as usize);
-            let complete = !p.plans.is_empty();
+            let complete = !p.plans.is_empty() || p.declined;
             Checked {
                 value: p.plans,
                 rejected: p.rejected,

@@ -223,6 +223,9 @@ impl AnswerChecker<'_> {
 pub(crate) struct Proposals {
     pub plans: Vec<Vec<Primitive>>,
     pub rejected: Vec<String>,
+    /// The answer was an empty plans list: the model proposes nothing from here. That is an answer, not
+    /// a malformed one: it is not repaired (a repair turn would have no reason to give).
+    pub declined: bool,
 }
 
 pub(crate) fn check_proposals(answer: &Value, checker: &AnswerChecker<'_>, k: usize) -> Proposals {
@@ -232,6 +235,10 @@ pub(crate) fn check_proposals(answer: &Value, checker: &AnswerChecker<'_>, k: us
             .push(format!("no plans list in the answer: {answer:.200}"));
         return out;
     };
+    if plans.is_empty() {
+        out.declined = true;
+        return out;
+    }
     for (i, plan) in plans.iter().enumerate() {
         if out.plans.len() >= k {
             out.rejected
