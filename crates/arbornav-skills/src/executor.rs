@@ -99,6 +99,9 @@ const CLIMB_FACING_GROUND_RAD: f64 = 0.5;
 const CLIMB_FACING_STEP_RAD: f64 = 0.3;
 const CLIMB_TURN_TO_RAD: f64 = 0.15;
 
+/// How far inside the nearest edge of the feasible area a robot that ended outside it walks back to, metres.
+const RETURN_INSIDE_M: f64 = 0.3;
+
 /// Farthest the robot's centre may be from an object's footprint for climb_onto to start, metres.
 const CLIMB_START_MAX_M: f64 = 0.9;
 
@@ -138,6 +141,10 @@ pub struct PhysicsEnv {
     time_s: f64,
     motion: Vec<WorldSnapshot>,
     steps_since_frame: u32,
+    /// Set while the robot walks back into the feasible area (the area guard would stop it at once).
+    guard_area_off: bool,
+    /// Where each box stood at the start of the episode: a box that has left it is known to be movable.
+    box_starts: std::collections::BTreeMap<ObjectId, Vec2>,
 }
 
 impl PhysicsEnv {
@@ -152,9 +159,15 @@ impl PhysicsEnv {
         policies: Arc<PolicySet>,
         config: PhysicsConfig,
     ) -> Self {
+        let world = World::new(scenario);
+        let box_starts = world
+            .objects()
+            .filter(|o| o.kind == ObjectKind::Box)
+            .map(|o| (o.id.clone(), o.position_m))
+            .collect();
         Self {
             task: scenario.task(),
-            world: World::new(scenario),
+            world,
             loco: Locomotion::default(),
             perception: Perception::new(scenario, seed),
             policies,
@@ -163,6 +176,8 @@ impl PhysicsEnv {
             time_s: 0.0,
             motion: Vec::new(),
             steps_since_frame: 0,
+            guard_area_off: false,
+            box_starts,
         }
     }
 
@@ -279,10 +294,51 @@ impl PhysicsEnv {
         self.loco.halt();
     }
 
+    /// Whether the robot's centre is inside the feasible area.
+    fn inside_area(&self) -> bool {
+        point_in_polygon(self.world.robot().position_m.xy(), &self.task.area)
+    }
+
+    /// Brings a robot that stands outside the feasible area (a walk that ended a few centimetres past its
+    /// edge: nothing physical marks the edge) back in: a straight walk to a point `RETURN_INSIDE_M` inside
+    /// the nearest edge. Returns what it did, or the failure if it could not.
+    fn return_inside(&mut self) -> Result<Option<String>, Failure> {
+        if self.inside_area() {
+            return Ok(None);
+        }
+        let here = self.world.robot().position_m.xy();
+        let outside = || {
+            failure(
+                FailureReason::OutsideArea,
+                format!(
+                    "the robot is outside the feasible area at ({:.2}, {:.2}) and found no way back in",
+                    here.x, here.y
+                ),
+            )
+        };
+        let edge = nearest_on_polygon(&self.task.area, here).ok_or_else(outside)?;
+        let inward = (edge - here).normalized().ok_or_else(outside)?;
+        let target = [RETURN_INSIDE_M, RETURN_INSIDE_M / 2.0, 0.05]
+            .iter()
+            .map(|d| edge + inward * *d)
+            .find(|p| point_in_polygon(*p, &self.task.area))
+            .ok_or_else(outside)?;
+        let yaw = self.world.robot().yaw_rad;
+        self.follow_unguarded(&[here, target], yaw, "the feasible area")?;
+        if !self.inside_area() {
+            return Err(outside());
+        }
+        let p = self.world.robot().position_m;
+        Ok(Some(format!(
+            "walked back into the feasible area from ({:.2}, {:.2}) to ({:.2}, {:.2})",
+            here.x, here.y, p.x, p.y
+        )))
+    }
+
     /// Checks the things a skill must end on: still inside the area, not below its level.
     fn check_safety(&self, level_z: f64) -> Result<(), Failure> {
         let r = self.world.robot();
-        if !point_in_polygon(r.position_m.xy(), &self.task.area) {
+        if !self.guard_area_off && !point_in_polygon(r.position_m.xy(), &self.task.area) {
             return Err(failure(
                 FailureReason::OutsideArea,
                 format!(
@@ -301,6 +357,14 @@ impl PhysicsEnv {
             ));
         }
         Ok(())
+    }
+
+    /// [`Self::follow`] without the feasible-area guard (to walk back into the area).
+    fn follow_unguarded(&mut self, path: &[Vec2], yaw_rad: f64, what: &str) -> Result<(), Failure> {
+        self.guard_area_off = true;
+        let result = self.follow(path, yaw_rad, what);
+        self.guard_area_off = false;
+        result
     }
 
     /// Walks along `path` to its end, facing `yaw_rad` there.
@@ -657,6 +721,23 @@ impl PhysicsEnv {
                         ),
                     ));
                 }
+                // A box that has moved (in this push, an earlier one, or from where it stood) is movable:
+                // what holds it now is a jam, named by what touches it.
+                if self.has_moved(object, at) {
+                    self.perception
+                        .learn_movability(object, Movability::Movable);
+                    let held_by = self
+                        .touching(object)
+                        .unwrap_or_else(|| "something it is wedged against".to_string());
+                    return Err(failure(
+                        FailureReason::Blocked,
+                        format!(
+                            "pushed {object} {} but it stopped moving {d:.2} m short of its target: it is \
+                             movable (it has moved) and held by {held_by}",
+                            compass(dir)
+                        ),
+                    ));
+                }
                 self.perception
                     .learn_movability(object, Movability::Immovable);
                 return Err(failure(
@@ -709,6 +790,11 @@ impl PhysicsEnv {
         let goal = SkillGoal::Climb {
             object: object.clone(),
         };
+        // The level the climb starts from is the lower of the levels before and after any turn: turning on
+        // the spot beside a higher top can half-lift the body onto its edge (sliding back from there is no
+        // fall), and a body half on a box's edge can slide off it while it turns (it then starts from the
+        // ground).
+        let level_before_turn = self.world.robot().position_m.z;
         // The climb policy was trained facing the side of what it climbs (within 0.5 rad on the ground,
         // 0.3 rad from a step): a robot facing farther off, as after climbing one box from another
         // side, turns on the spot first.
@@ -728,7 +814,7 @@ impl PhysicsEnv {
                 self.turn_to(yaw, CLIMB_TURN_TO_RAD);
             }
         }
-        let start_z = self.world.robot().position_m.z;
+        let start_z = level_before_turn.min(self.world.robot().position_m.z);
         let start_s = self.time_s;
         let timeout_s = 15.0;
         let mut best = f64::INFINITY;
@@ -805,6 +891,45 @@ impl PhysicsEnv {
             })
     }
 
+    /// Whether box `id` is known to move: it has moved more than 3 cm from `push_from` (where this push
+    /// started), from where it stood at the start of the episode, or a push has moved it before.
+    fn has_moved(&self, id: &ObjectId, push_from: Vec2) -> bool {
+        let Some(now) = self.world.object(id).map(|o| o.position_m) else {
+            return false;
+        };
+        now.distance(push_from) > 0.03
+            || self
+                .box_starts
+                .get(id)
+                .is_some_and(|start| now.distance(*start) > 0.03)
+            || self
+                .perception
+                .remembered(id)
+                .is_some_and(|m| m.movable == Movability::Movable)
+    }
+
+    /// The nearest object whose footprint is within 3 cm of box `id`'s (its id if the robot knows it), if
+    /// any: what holds a movable box that no longer moves.
+    fn touching(&self, id: &ObjectId) -> Option<String> {
+        let b = self.world.object(id)?.footprint();
+        self.world
+            .objects()
+            .filter(|o| o.id != *id)
+            .map(|o| {
+                let s = b.separation(&o.footprint());
+                (s.x.max(s.y), o)
+            })
+            .filter(|(gap, _)| *gap < 0.03)
+            .min_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.id.cmp(&b.1.id)))
+            .map(|(_, o)| {
+                if self.perception.knows(&o.id) {
+                    o.id.to_string()
+                } else {
+                    "an unseen obstacle".to_string()
+                }
+            })
+    }
+
     /// An object the robot has not seen that is within reach of its body now (what stopped it) is met:
     /// in memory from the next observation on.
     fn meet_unseen_near_robot(&mut self) {
@@ -834,11 +959,25 @@ impl PhysicsEnv {
             }
         }
         let start_s = self.time_s;
-        let result = match primitive {
-            Primitive::WalkTo { .. } => self.walk(primitive),
-            Primitive::PushTo { .. } => self.push(primitive),
-            Primitive::ClimbOnto { .. } => self.climb(primitive),
-        };
+        // A robot left outside the feasible area (by a walk that ended just past its edge) walks back in
+        // first; every skill would otherwise fail at once, with no way back.
+        let result = self.return_inside().and_then(|back| {
+            let done = match primitive {
+                Primitive::WalkTo { .. } => self.walk(primitive),
+                Primitive::PushTo { .. } => self.push(primitive),
+                Primitive::ClimbOnto { .. } => self.climb(primitive),
+            }?;
+            // A skill that ends past the edge brings the robot back, so that it ends inside.
+            let after = self.return_inside()?;
+            Ok(match (back, after) {
+                (None, None) => done,
+                (b, a) => [b, Some(done), a]
+                    .into_iter()
+                    .flatten()
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            })
+        });
         self.settle();
         let duration_s = self.time_s - start_s;
         match result {
@@ -934,6 +1073,27 @@ fn sweep_clearance(others: &[Rect], size: arbornav_core::Vec3, start: Vec2, legs
     clearance
 }
 
+/// The point of the boundary of `polygon` nearest to `p` (`None` for fewer than two vertices).
+fn nearest_on_polygon(polygon: &[Vec2], p: Vec2) -> Option<Vec2> {
+    let n = polygon.len();
+    if n < 2 {
+        return None;
+    }
+    (0..n)
+        .map(|k| {
+            let (a, b) = (polygon[k], polygon[(k + 1) % n]);
+            let ab = b - a;
+            let l2 = ab.dot(ab);
+            let t = if l2 > 0.0 {
+                ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            a + ab * t
+        })
+        .min_by(|x, y| x.distance(p).total_cmp(&y.distance(p)))
+}
+
 /// The side of a box whose outward normal is closest to `outward`.
 fn side_facing(outward: Vec2) -> arbornav_core::Side {
     arbornav_core::Side::ALL
@@ -1006,6 +1166,146 @@ mod tests {
         let (c, _, rest) = carrot_on(&path, &mut seg, Vec2::new(1.0, 1.9), 0.8);
         assert_eq!((c, rest), (Vec2::new(1.0, 2.0), 0.0));
         assert_eq!(seg, 1);
+    }
+
+    fn scene(objects: &str) -> Scenario {
+        let text = format!(
+            "name = \"t\"\ninstruction = \"test\"\n[bounds]\nmin = [0.0, 0.0]\nmax = [10.0, 6.0]\n\
+             [goal]\nobject = \"platform\"\n[robot]\nstart = {{ x = 1.0, y = 3.0, yaw_deg = 0.0 }}\n\
+             [[objects]]\nid = \"platform\"\nkind = \"platform\"\ncolour = \"white\"\n\
+             size_m = [1.0, 1.0, 0.4]\nposition_m = [9.3, 5.3]\n{objects}"
+        );
+        Scenario::from_toml_str(&text, "test").expect("scenario")
+    }
+
+    fn object(id: &str, kind: &str, size: [f64; 3], at: [f64; 2]) -> String {
+        format!(
+            "[[objects]]\nid = \"{id}\"\nkind = \"{kind}\"\ncolour = \"red\"\n\
+             size_m = [{}, {}, {}]\nposition_m = [{}, {}]\n",
+            size[0], size[1], size[2], at[0], at[1]
+        )
+    }
+
+    fn place_robot(env: &mut PhysicsEnv, x: f64, y: f64, z: f64, yaw_rad: f64) {
+        env.world.set_robot(arbornav_core::RobotState {
+            position_m: arbornav_core::Vec3::new(x, y, z),
+            yaw_rad,
+            standing_on: None,
+        });
+        // Settle: one physics step at rest, so that the robot stands on what is below it.
+        env.physics_steps(VelocityCommand::default(), 5, None);
+    }
+
+    /// A walk that ended 2 cm past the edge of the area (nothing physical marks it) left every later
+    /// primitive failing at once with `outside_area`. The robot now walks back in first.
+    #[test]
+    fn a_robot_outside_the_area_walks_back_in_before_its_next_skill() {
+        let mut env = PhysicsEnv::new(&scene(""), 0, PolicySet::builtin().expect("policies"));
+        place_robot(&mut env, 10.02, 3.0, 0.0, std::f64::consts::PI);
+        assert!(!point_in_polygon(
+            env.world.robot().position_m.xy(),
+            &env.task.area
+        ));
+        env.observe();
+        let out = env.execute(&Primitive::walk_to(arbornav_core::Target::point(8.0, 3.0)));
+        assert!(out.is_success(), "{out:?}");
+        assert!(
+            out.detail.contains("walked back into the feasible area"),
+            "{out:?}"
+        );
+        assert!(point_in_polygon(
+            env.world.robot().position_m.xy(),
+            &env.task.area
+        ));
+        let p = env.world.robot().position_m;
+        assert!(p.x < 8.3, "{p:?}");
+    }
+
+    /// A box that has moved is movable: wedged after it moved, it is `blocked` by what holds it, never
+    /// re-marked `immovable` (which threw away the only stair).
+    #[test]
+    fn a_box_that_has_moved_is_blocked_not_immovable() {
+        // A slot 1 cm narrower than the box, behind the robot (not seen: the rules do not refuse the push).
+        let walls = format!(
+            "{}{}",
+            object("slot_north", "wall", [2.0, 0.7, 1.0], [3.0, 3.645]),
+            object("slot_south", "wall", [2.0, 0.7, 1.0], [3.0, 2.355]),
+        );
+        let boxed = object("pushed", "box", [0.6, 0.6, 0.2], [6.5, 3.0]);
+        let mut env = PhysicsEnv::new(
+            &scene(&format!("{walls}{boxed}")),
+            0,
+            PolicySet::builtin().expect("policies"),
+        );
+        place_robot(&mut env, 5.3, 3.0, 0.0, 0.0);
+        env.observe();
+        let id = ObjectId::from("pushed");
+        let first = env.execute(&Primitive::push_to(
+            "pushed",
+            arbornav_core::Target::point(7.5, 3.0),
+        ));
+        assert!(first.is_success(), "{first:?}");
+        // Wedged in the slot (as after a long push into a corner): side contacts hold it, nothing is
+        // ahead of its leading face.
+        assert!(env.world.move_object(&id, Vec2::new(3.0, 3.0)));
+        let out = env.execute(&Primitive::push_to(
+            "pushed",
+            arbornav_core::Target::point(2.4, 3.0),
+        ));
+        assert_eq!(out.failure, Some(FailureReason::Blocked), "{out:?}");
+        assert!(out.detail.contains("it has moved"), "{out:?}");
+        let seen = env.observe();
+        let m = seen.objects.iter().find(|o| o.id == id).expect("seen");
+        assert_eq!(m.movable, Movability::Movable);
+    }
+
+    /// Turning on a box to face the next, higher top can half-lift the body onto its edge; the climb's
+    /// start level was read after the turn, so sliding back was reported as a fall.
+    #[test]
+    fn a_turn_before_a_climb_does_not_raise_the_level_it_starts_from() {
+        let tops = format!(
+            "{}{}",
+            object("low", "box", [1.0, 1.0, 0.2], [4.0, 3.0]),
+            object("high", "box", [0.8, 0.8, 0.4], [4.9, 3.0]),
+        );
+        let mut env = PhysicsEnv::new(&scene(&tops), 0, PolicySet::builtin().expect("policies"));
+        // See the higher top first, then stand on the low box facing away from it.
+        place_robot(&mut env, 4.18, 3.0, 0.21, 0.0);
+        env.observe();
+        place_robot(&mut env, 4.18, 3.0, 0.21, std::f64::consts::PI);
+        assert_eq!(
+            env.world.robot().standing_on.as_ref().map(|o| o.as_str()),
+            Some("low")
+        );
+        env.observe();
+        let out = env.execute(&Primitive::climb_onto("high"));
+        assert_ne!(out.failure, Some(FailureReason::Fell), "{out:?}");
+    }
+
+    /// A 0.6 × 1.4 m box pushed along its length stopped 0.2-0.5 m short (the push policy was trained on
+    /// near-square boxes of 0.5-0.75 m); it now reaches its target, along and across its length.
+    #[test]
+    fn long_boxes_are_pushed_to_their_target() {
+        for (size, to) in [([1.4, 0.6], [4.6, 3.0]), ([0.6, 1.4], [3.0, 4.4])] {
+            let boxed = object("long", "box", [size[0], size[1], 0.25], [3.2, 3.0]);
+            let mut env =
+                PhysicsEnv::new(&scene(&boxed), 0, PolicySet::builtin().expect("policies"));
+            env.observe();
+            let out = env.execute(&Primitive::push_to(
+                "long",
+                arbornav_core::Target::point(to[0], to[1]),
+            ));
+            let at = env
+                .world
+                .object(&ObjectId::from("long"))
+                .expect("box")
+                .position_m;
+            assert!(out.is_success(), "{size:?}: {out:?}");
+            assert!(
+                at.distance(Vec2::new(to[0], to[1])) <= 0.1,
+                "{size:?}: {at:?}"
+            );
+        }
     }
 
     /// A box is jammed by what its leading face runs into, not by what touches it from the side.

@@ -198,11 +198,13 @@ impl SkillGoal {
             }
             SkillGoal::Push { object, target } => {
                 let b = Self::object(world, object)?;
-                let rel_box = clip_vec(to_body(b.position_m - here, yaw), TARGET_CLIP_M);
+                let (centre, size) = pushed_box_as_trained(b.position_m, b.size_m, here);
+                let rel_box = clip_vec(to_body(centre - here, yaw), TARGET_CLIP_M);
+                // The box's displacement to its target: the same for the box as the policy sees it.
                 let goal = *target - b.position_m;
                 let goal_dist = goal.length();
                 let goal = clip_vec(to_body(goal, yaw), TARGET_CLIP_M);
-                let (hx, hy) = half_extents_in_body(b.size_m, yaw);
+                let (hx, hy) = half_extents_in_body(size, yaw);
                 let bv = to_body(
                     world
                         .object_velocity_m_s(object)
@@ -292,6 +294,34 @@ impl SkillGoal {
 }
 
 /// Half extents of an axis-aligned box along the body's x and y axes, metres.
+/// Half extents of the boxes push_to was trained on (`train.rs`: sides 0.5-0.75 m, the other side 0.9-1.1
+/// times the first), metres.
+pub const PUSH_TRAINED_HALF_M: (f64, f64) = (0.225, 0.4125);
+
+/// The box push_to's policy is shown: the real box where its half extents lie within
+/// [`PUSH_TRAINED_HALF_M`] (every box it was trained on, bit for bit), else a box of the trained range that
+/// shares the face on the robot's side and the centre line across it. Boxes slide without turning (their
+/// rotations are locked), so a box pushed at its near face moves as the smaller or larger box the policy
+/// knows would; a 0.6 × 1.4 m box pushed along its length is otherwise a box whose centre lies farther
+/// ahead than any the policy has seen, and it stopped 0.2-0.5 m short. Returns (footprint centre, size).
+pub fn pushed_box_as_trained(centre: Vec2, size: Vec3, robot: Vec2) -> (Vec2, Vec3) {
+    let (lo, hi) = PUSH_TRAINED_HALF_M;
+    let (hx, hy) = (size.x / 2.0, size.y / 2.0);
+    let (cx, cy) = (hx.clamp(lo, hi), hy.clamp(lo, hi));
+    if cx == hx && cy == hy {
+        return (centre, size);
+    }
+    let rel = robot - centre;
+    let mut c = centre;
+    // The face on the robot's side, with the footprint's extents taken into account.
+    if rel.x.abs() / hx >= rel.y.abs() / hy {
+        c.x += rel.x.signum() * (hx - cx);
+    } else {
+        c.y += rel.y.signum() * (hy - cy);
+    }
+    (c, Vec3::new(2.0 * cx, 2.0 * cy, size.z))
+}
+
 fn half_extents_in_body(size: Vec3, yaw: f64) -> (f64, f64) {
     let (s, c) = yaw.sin_cos();
     let (a, b) = (size.x / 2.0, size.y / 2.0);
@@ -330,6 +360,33 @@ mod tests {
     fn body_frame_rotation() {
         let v = to_body(Vec2::new(1.0, 0.0), std::f64::consts::FRAC_PI_2);
         assert!((v.x).abs() < 1e-12 && (v.y + 1.0).abs() < 1e-12);
+    }
+
+    /// Boxes of the trained range are shown as they are, bit for bit; others as a trained-size box that
+    /// keeps the face the robot pushes.
+    #[test]
+    fn pushed_boxes_are_shown_in_the_trained_range() {
+        let c = Vec2::new(5.0, 5.0);
+        let square = Vec3::new(0.6, 0.6, 0.2);
+        assert_eq!(
+            pushed_box_as_trained(c, square, Vec2::new(3.0, 5.2)),
+            (c, square)
+        );
+        // 1.4 m along x, pushed east from the west: the west face stays at x = 4.3.
+        let long = Vec3::new(1.4, 0.6, 0.2);
+        let (vc, vs) = pushed_box_as_trained(c, long, Vec2::new(3.5, 5.1));
+        assert!((vc.x - vs.x / 2.0 - 4.3).abs() < 1e-12, "{vc:?} {vs:?}");
+        assert_eq!(vc.y, 5.0);
+        assert_eq!(vs.x, 2.0 * PUSH_TRAINED_HALF_M.1);
+        // The same box pushed north from the south: narrow across (0.3 half length is kept) and long
+        // across the push, so only its width is clamped and the centre stays.
+        let (vc, vs) = pushed_box_as_trained(c, long, Vec2::new(5.0, 4.0));
+        assert_eq!(vc, c);
+        assert_eq!((vs.x, vs.y), (2.0 * PUSH_TRAINED_HALF_M.1, 0.6));
+        // A small box pushed west from the east keeps its east face at x = 5.15.
+        let small = Vec3::new(0.3, 0.3, 0.2);
+        let (vc, vs) = pushed_box_as_trained(c, small, Vec2::new(6.0, 5.0));
+        assert!((vc.x + vs.x / 2.0 - 5.15).abs() < 1e-12, "{vc:?} {vs:?}");
     }
 
     #[test]
