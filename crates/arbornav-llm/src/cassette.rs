@@ -5,7 +5,7 @@
 //! [`LlmError::ReplayMiss`], never a guess. Cassettes hold requests and answers, never credentials.
 
 use crate::error::LlmError;
-use crate::model::{BackendInfo, ChatModel, ChatRequest, ChatResponse};
+use crate::model::{BackendInfo, ChatModel, ChatRequest, ChatResponse, Usage};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -82,10 +82,13 @@ pub fn request_hash(model: &str, request: &ChatRequest) -> String {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum RecordedError {
     /// The model answered, but not valid JSON for the schema (replayed as [`LlmError::InvalidAnswer`]).
+    /// `usage` is what the server billed for it (absent in cassettes written before it was kept: zero).
     InvalidAnswer {
         reason: String,
         raw: String,
         attempts: u32,
+        #[serde(default)]
+        usage: Usage,
     },
     /// Any other failure, replayed as [`LlmError::Other`] with the same message.
     Failed { message: String },
@@ -98,10 +101,12 @@ impl RecordedError {
                 reason,
                 raw,
                 attempts,
+                usage,
             } => RecordedError::InvalidAnswer {
                 reason: reason.clone(),
                 raw: raw.clone(),
                 attempts: *attempts,
+                usage: *usage,
             },
             other => RecordedError::Failed {
                 message: other.to_string(),
@@ -115,10 +120,12 @@ impl RecordedError {
                 reason,
                 raw,
                 attempts,
+                usage,
             } => LlmError::InvalidAnswer {
                 reason: reason.clone(),
                 raw: raw.clone(),
                 attempts: *attempts,
+                usage: *usage,
             },
             RecordedError::Failed { message } => {
                 LlmError::Other(format!("replayed failure: {message}"))
@@ -425,6 +432,147 @@ impl ChatModel for ReplayModel {
     }
 }
 
+/// Answers calls with recorded ones **in recorded order**, for a rerun that must follow its recording
+/// call by call: call n is answered with recording n when it is the same request (by
+/// [`request_hash`]). The first call that is not the recorded one is noted as the first divergence,
+/// in words (which message differs, where), and answered, like every call after it, with
+/// [`LlmError::ReplayMiss`]. Never touches the network.
+pub struct OrderedReplayModel {
+    model: String,
+    calls: Vec<(ChatRequest, Result<ChatResponse, RecordedError>)>,
+    state: Mutex<OrderedState>,
+}
+
+#[derive(Default)]
+struct OrderedState {
+    next: usize,
+    first_divergence: Option<String>,
+}
+
+impl OrderedReplayModel {
+    /// Calls made to `model` (the id requests are hashed with), with what each returned.
+    pub fn new(
+        model: impl Into<String>,
+        calls: impl IntoIterator<Item = (ChatRequest, Result<ChatResponse, RecordedError>)>,
+    ) -> Self {
+        Self {
+            model: model.into(),
+            calls: calls.into_iter().collect(),
+            state: Mutex::new(OrderedState::default()),
+        }
+    }
+
+    /// The first call that was not the recorded one, described; `None` while every call matched.
+    pub fn first_divergence(&self) -> Option<String> {
+        self.state
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .first_divergence
+            .clone()
+    }
+
+    /// Calls answered or refused so far.
+    pub fn calls_made(&self) -> usize {
+        self.state
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .next
+    }
+}
+
+/// At most `max` characters of `text`, with `…` when cut.
+fn clip(text: &str, max: usize) -> String {
+    let mut out: String = text.chars().take(max).collect();
+    if text.chars().nth(max).is_some() {
+        out.push('…');
+    }
+    out
+}
+
+/// Where two requests first differ, in words.
+fn request_difference(recorded: &ChatRequest, rerun: &ChatRequest) -> String {
+    for (i, (a, b)) in recorded.messages.iter().zip(&rerun.messages).enumerate() {
+        if a == b {
+            continue;
+        }
+        if a.role != b.role {
+            return format!("message {} is from another role", i + 1);
+        }
+        let at = a
+            .content
+            .chars()
+            .zip(b.content.chars())
+            .take_while(|(x, y)| x == y)
+            .count();
+        let from = at.saturating_sub(20);
+        let around = |s: &str| clip(&s.chars().skip(from).collect::<String>(), 60);
+        return format!(
+            "message {} differs from character {}: recorded \"{}\", rerun \"{}\"",
+            i + 1,
+            at + 1,
+            around(&a.content),
+            around(&b.content)
+        );
+    }
+    if recorded.messages.len() != rerun.messages.len() {
+        return format!(
+            "{} message(s) recorded, {} asked",
+            recorded.messages.len(),
+            rerun.messages.len()
+        );
+    }
+    "the schema, temperature or seed differs".to_owned()
+}
+
+#[async_trait::async_trait]
+impl ChatModel for OrderedReplayModel {
+    async fn complete(&self, request: &ChatRequest) -> Result<ChatResponse, LlmError> {
+        let hash = request_hash(&self.model, request);
+        let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        let index = state.next;
+        state.next += 1;
+        let miss = LlmError::ReplayMiss {
+            hash: hash.clone(),
+            model: self.model.clone(),
+        };
+        if state.first_divergence.is_some() {
+            return Err(miss);
+        }
+        let label = |r: &ChatRequest| r.label.clone().unwrap_or_else(|| "unlabelled".into());
+        match self.calls.get(index) {
+            None => {
+                state.first_divergence = Some(format!(
+                    "LLM call {} ({}): the rerun asks more than the {} call(s) recorded",
+                    index + 1,
+                    label(request),
+                    self.calls.len()
+                ));
+                Err(miss)
+            }
+            Some((recorded, _)) if request_hash(&self.model, recorded) != hash => {
+                state.first_divergence = Some(format!(
+                    "LLM call {} ({}): the rerun asks something else than the recording ({}), so a \
+                     decision before it differs",
+                    index + 1,
+                    label(recorded),
+                    request_difference(recorded, request)
+                ));
+                Err(miss)
+            }
+            Some((_, Ok(response))) => Ok(response.clone()),
+            Some((_, Err(recorded))) => Err(recorded.to_error()),
+        }
+    }
+
+    fn info(&self) -> BackendInfo {
+        BackendInfo {
+            backend: "replay".into(),
+            model: self.model.clone(),
+            endpoint: None,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -498,6 +646,28 @@ mod tests {
         );
     }
 
+    #[tokio::test]
+    async fn ordered_replay_names_the_first_request_that_differs() {
+        let model = OrderedReplayModel::new(
+            "m",
+            [
+                (request("go").with_label("proposer"), Ok(response("{}"))),
+                (request("then this"), Ok(response("{}"))),
+            ],
+        );
+        assert!(model.complete(&request("go")).await.is_ok());
+        let e = model.complete(&request("then that")).await.unwrap_err();
+        assert!(matches!(e, LlmError::ReplayMiss { .. }), "{e}");
+        let first = model.first_divergence().unwrap();
+        assert!(
+            first.starts_with("LLM call 2 (unlabelled)") && first.contains("character 8"),
+            "{first}"
+        );
+        // Stopped there: even the recorded request is not answered any more.
+        assert!(model.complete(&request("then this")).await.is_err());
+        assert_eq!(model.calls_made(), 3);
+    }
+
     struct Fixed;
     #[async_trait::async_trait]
     impl ChatModel for Fixed {
@@ -507,6 +677,11 @@ mod tests {
                     reason: "not JSON".into(),
                     raw: "oops".into(),
                     attempts: 2,
+                    usage: Usage {
+                        prompt_tokens: 1000,
+                        completion_tokens: 100,
+                        ..Usage::default()
+                    },
                 }),
                 _ => Ok(response("{\"ok\":true}")),
             }
@@ -549,6 +724,12 @@ mod tests {
         assert!(
             matches!(e, LlmError::InvalidAnswer { attempts: 2, .. }),
             "{e}"
+        );
+        // A rejected answer replays with what it was billed.
+        assert_eq!(
+            e.billed_usage()
+                .map(|u| (u.prompt_tokens, u.completion_tokens)),
+            Some((1000, 100))
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -4,6 +4,7 @@
 //! (with anything that looks like a bearer token redacted), and configuration errors name the variable,
 //! never its value.
 
+use crate::model::Usage;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -11,8 +12,9 @@ use std::time::Duration;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LlmError {
-    /// The answer was not valid JSON, or broke the schema, even after the repair turn. `raw` keeps what the
-    /// model actually said.
+    /// The answer was not valid JSON, or broke the schema, even after the repair turn (or the repair turn
+    /// itself failed). `raw` keeps what the model actually said; `usage` is what the server billed for
+    /// every turn of the call, so that a rejected answer is paid for in the ledger like an accepted one.
     #[error(
         "the model's answer is invalid ({reason}) after {attempts} attempt(s); it said: {raw:.200}"
     )]
@@ -20,6 +22,7 @@ pub enum LlmError {
         reason: String,
         raw: String,
         attempts: u32,
+        usage: Usage,
     },
     /// Any other failure that has no specific variant.
     #[error("{0}")]
@@ -44,10 +47,13 @@ pub enum LlmError {
     #[error("response body exceeds the limit of {limit_bytes} bytes")]
     BodyTooLarge { limit_bytes: usize },
     /// The HTTP body was not a chat-completion response (not JSON, not UTF-8, no choices, wrong types).
+    /// `usage` is what the server billed, when the body still reports it (or an earlier turn of the call
+    /// was billed).
     #[error("malformed server response: {reason}; body starts: {body_excerpt}")]
     MalformedResponse {
         reason: String,
         body_excerpt: String,
+        usage: Option<Usage>,
     },
     /// A replay backend has no recorded answer for this request.
     #[error(
@@ -83,6 +89,140 @@ impl LlmError {
     /// infrastructure failure): the model answered, but not with what was asked.
     pub fn is_invalid_answer(&self) -> bool {
         matches!(self, LlmError::InvalidAnswer { .. })
+    }
+
+    /// The tokens a server billed for a call that still failed: every turn of an invalid answer, and a
+    /// malformed body that reports usage. `None` when nothing is known to have been billed.
+    pub fn billed_usage(&self) -> Option<&Usage> {
+        match self {
+            LlmError::InvalidAnswer { usage, .. } => Some(usage),
+            LlmError::MalformedResponse { usage, .. } => usage.as_ref(),
+            _ => None,
+        }
+    }
+}
+
+/// Keys shorter than this are redacted only where they stand as a whole token: a short key would
+/// otherwise match inside ordinary words of an answer and corrupt it.
+#[cfg_attr(not(feature = "http"), allow(dead_code))]
+const MIN_SUBSTRING_KEY_CHARS: usize = 8;
+
+/// The placeholder that replaces a secret.
+pub(crate) const REDACTED: &str = "[redacted]";
+
+/// Removes one configured secret (the API key) from every text that enters the crate from a server:
+/// answers, model ids, error bodies, transport messages. Applied where a response is parsed, before
+/// anything else sees it, so that records, ledgers, logs and error messages downstream never hold it.
+#[derive(Clone, Default)]
+#[cfg_attr(not(feature = "http"), allow(dead_code))]
+pub(crate) struct Redactor {
+    key: Option<String>,
+}
+
+impl std::fmt::Debug for Redactor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Redactor([redacted])")
+    }
+}
+
+#[cfg_attr(not(feature = "http"), allow(dead_code))]
+impl Redactor {
+    /// A redactor for `key`; an empty or all-blank key redacts nothing.
+    pub(crate) fn new(key: Option<&str>) -> Self {
+        Self {
+            key: key.filter(|k| !k.trim().is_empty()).map(str::to_owned),
+        }
+    }
+
+    /// Whether `text` holds the key (as [`Redactor::text`] would find it).
+    pub(crate) fn finds(&self, text: &str) -> bool {
+        self.text(text) != text
+    }
+
+    /// `text` with every occurrence of the key replaced by `[redacted]`.
+    pub(crate) fn text(&self, text: &str) -> String {
+        let Some(key) = &self.key else {
+            return text.to_owned();
+        };
+        if key.chars().count() >= MIN_SUBSTRING_KEY_CHARS {
+            return text.replace(key.as_str(), REDACTED);
+        }
+        // A short key: only where it is a whole token (not inside a longer word).
+        fn is_token_char(c: char) -> bool {
+            c.is_alphanumeric() || c == '-' || c == '_' || c == '.'
+        }
+        let mut out = String::with_capacity(text.len());
+        let mut last = 0;
+        for (at, _) in text.match_indices(key.as_str()) {
+            if at < last {
+                continue;
+            }
+            let end = at + key.len();
+            let before = text.get(..at).and_then(|s| s.chars().next_back());
+            let after = text.get(end..).and_then(|s| s.chars().next());
+            if before.is_some_and(is_token_char) || after.is_some_and(is_token_char) {
+                continue;
+            }
+            out.push_str(text.get(last..at).unwrap_or(""));
+            out.push_str(REDACTED);
+            last = end;
+        }
+        out.push_str(text.get(last..).unwrap_or(""));
+        out
+    }
+
+    /// Replaces the key in every string (and object key) of `value`; returns whether anything changed.
+    pub(crate) fn value(&self, value: &mut serde_json::Value) -> bool {
+        use serde_json::Value;
+        if self.key.is_none() {
+            return false;
+        }
+        // Iterative, so that no nesting depth can overflow the stack.
+        let mut changed = false;
+        let mut stack = vec![value];
+        while let Some(v) = stack.pop() {
+            match v {
+                Value::String(s) => {
+                    let clean = self.text(s);
+                    if clean != *s {
+                        *s = clean;
+                        changed = true;
+                    }
+                }
+                Value::Array(items) => stack.extend(items.iter_mut()),
+                Value::Object(map) => {
+                    if map.keys().any(|k| self.finds(k)) {
+                        let old = std::mem::take(map);
+                        *map = old.into_iter().map(|(k, v)| (self.text(&k), v)).collect();
+                        changed = true;
+                    }
+                    stack.extend(map.values_mut());
+                }
+                _ => {}
+            }
+        }
+        changed
+    }
+
+    /// An answer's text without the key. When the key is hidden in the answer's JSON behind escapes
+    /// (`\u0073k-…`), the text becomes the redacted JSON value, so that text and parsed JSON agree.
+    pub(crate) fn answer(&self, text: &str) -> String {
+        let clean = self.text(text);
+        if self.key.is_none() {
+            return clean;
+        }
+        if let Some(mut v) = crate::schema::extract_json(&clean)
+            && self.value(&mut v)
+        {
+            return v.to_string();
+        }
+        clean
+    }
+
+    /// [`excerpt`] of a body with the key removed first (so that the cut cannot leave half a key).
+    pub(crate) fn excerpt(&self, bytes: &[u8], max_chars: usize) -> String {
+        let text = String::from_utf8_lossy(bytes);
+        excerpt(self.text(&text).as_bytes(), max_chars)
     }
 }
 
@@ -149,6 +289,34 @@ mod tests {
             redact_keys("task-planning risk-free"),
             "task-planning risk-free"
         );
+    }
+
+    #[test]
+    fn the_redactor_removes_the_configured_key_everywhere() {
+        let r = Redactor::new(Some("local-secret-0123"));
+        assert_eq!(
+            r.text("key=local-secret-0123; xlocal-secret-0123y"),
+            "key=[redacted]; x[redacted]y"
+        );
+        let mut v = serde_json::json!({"a": ["local-secret-0123"], "local-secret-0123": 1});
+        assert!(r.value(&mut v));
+        assert_eq!(v, serde_json::json!({"a": ["[redacted]"], "[redacted]": 1}));
+        // Hidden behind a JSON escape: the text is rewritten from the redacted value.
+        assert_eq!(
+            r.answer(r#"{"note": "\u006cocal-secret-0123"}"#),
+            r#"{"note":"[redacted]"}"#
+        );
+        // Cut inside the key: the excerpt never shows its start.
+        let e = r.excerpt(b"0123456789 local-secret-0123", 14);
+        assert!(!e.contains("local-"), "{e}");
+        // A short key only as a whole token.
+        let r = Redactor::new(Some("abc"));
+        assert_eq!(
+            r.text("abc, abcd, xabc, (abc)"),
+            "[redacted], abcd, xabc, ([redacted])"
+        );
+        assert_eq!(Redactor::new(None).text("abc"), "abc");
+        assert_eq!(Redactor::new(Some(" ")).text("a b"), "a b");
     }
 
     #[test]

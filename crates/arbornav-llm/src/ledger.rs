@@ -91,6 +91,25 @@ impl CostLedger {
         )
     }
 
+    /// Records a failed call under `label` with what the server billed for it ([`LlmError::billed_usage`]:
+    /// a rejected answer is paid for like an accepted one); returns its cost in USD, 0 (and no entry) for
+    /// a failure that was not billed.
+    pub fn record_failed(
+        &self,
+        label: &str,
+        error: &LlmError,
+        pricing_model: &str,
+    ) -> Result<f64, LlmError> {
+        let Some(usage) = error.billed_usage() else {
+            return Ok(0.0);
+        };
+        let attempts = match error {
+            LlmError::InvalidAnswer { attempts, .. } => *attempts,
+            _ => 1,
+        };
+        self.record_usage(label, "", usage, Duration::ZERO, attempts, pricing_model)
+    }
+
     /// Records raw usage (for callers without a [`ChatResponse`]); returns its cost in USD.
     pub fn record_usage(
         &self,

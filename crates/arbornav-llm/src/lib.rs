@@ -55,8 +55,8 @@ mod schema;
 mod tokens;
 
 pub use cassette::{
-    CASSETTE_VERSION, Cassette, CassetteEntry, RecordedError, RecordingModel, ReplayModel,
-    canonical_request_json, request_hash,
+    CASSETTE_VERSION, Cassette, CassetteEntry, OrderedReplayModel, RecordedError, RecordingModel,
+    ReplayModel, canonical_request_json, request_hash,
 };
 pub use error::LlmError;
 pub use ledger::{CostLedger, LedgerEntry, LedgerTotals};

@@ -255,22 +255,38 @@ impl<'a> Validator<'a> {
         if let Some(m) = bound("minimum")
             && x < m
         {
-            return Err(format!("{path}: {x} is below the minimum {m}"));
+            return Err(format!(
+                "{path}: {} is below the minimum {}",
+                short_number(x),
+                short_number(m)
+            ));
         }
         if let Some(m) = bound("maximum")
             && x > m
         {
-            return Err(format!("{path}: {x} is above the maximum {m}"));
+            return Err(format!(
+                "{path}: {} is above the maximum {}",
+                short_number(x),
+                short_number(m)
+            ));
         }
         if let Some(m) = bound("exclusiveMinimum")
             && x <= m
         {
-            return Err(format!("{path}: {x} must be greater than {m}"));
+            return Err(format!(
+                "{path}: {} must be greater than {}",
+                short_number(x),
+                short_number(m)
+            ));
         }
         if let Some(m) = bound("exclusiveMaximum")
             && x >= m
         {
-            return Err(format!("{path}: {x} must be less than {m}"));
+            return Err(format!(
+                "{path}: {} must be less than {}",
+                short_number(x),
+                short_number(m)
+            ));
         }
         Ok(())
     }
@@ -323,6 +339,68 @@ pub fn extract_json(text: &str) -> Option<Value> {
         }
     }
     None
+}
+
+/// Nesting the JSON parser accepts (serde_json's own recursion limit).
+#[cfg_attr(not(feature = "http"), allow(dead_code))]
+const PARSER_MAX_DEPTH: usize = 128;
+
+/// Why [`extract_json`] found nothing in `text`: its brackets nest deeper than the parser allows, or
+/// it holds no JSON value at all.
+#[cfg_attr(not(feature = "http"), allow(dead_code))]
+pub(crate) fn no_json_reason(text: &str) -> String {
+    let depth = bracket_depth(text);
+    if depth > PARSER_MAX_DEPTH {
+        let shown = if depth > 1_000_000 {
+            "over 1000000".to_owned()
+        } else {
+            depth.to_string()
+        };
+        format!(
+            "the answer's JSON is nested too deeply ({shown} levels; at most {PARSER_MAX_DEPTH} are read)"
+        )
+    } else {
+        "the answer contains no JSON value".to_owned()
+    }
+}
+
+/// The deepest nesting of `[`/`{` outside JSON strings (unbalanced brackets count as opened).
+#[cfg_attr(not(feature = "http"), allow(dead_code))]
+fn bracket_depth(text: &str) -> usize {
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    let (mut in_string, mut escaped) = (false, false);
+    for c in text.chars() {
+        if in_string {
+            match (escaped, c) {
+                (true, _) => escaped = false,
+                (false, '\\') => escaped = true,
+                (false, '"') => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match c {
+            '"' => in_string = true,
+            '[' | '{' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            ']' | '}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    deepest
+}
+
+/// A number for a message: as JSON writes it when that is short, else in scientific notation, so that
+/// a hostile `1e308` is not spelled out in 309 digits.
+pub(crate) fn short_number(x: f64) -> String {
+    let plain = x.to_string();
+    if plain.len() <= 24 {
+        plain
+    } else {
+        format!("{x:e}")
+    }
 }
 
 #[cfg(test)]

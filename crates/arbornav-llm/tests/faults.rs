@@ -695,3 +695,169 @@ async fn the_api_key_is_sent_but_never_echoed_in_errors_or_debug() {
     assert_no_key(&format!("{model:?}"));
     assert_no_key(&format!("{:?}", model.info()));
 }
+
+fn completion_billed(content: &str, prompt_tokens: u32, completion_tokens: u32) -> Vec<u8> {
+    let v = serde_json::json!({
+        "id": "c1", "object": "chat.completion", "model": "test-model-0001",
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}],
+        "usage": {"prompt_tokens": prompt_tokens, "completion_tokens": completion_tokens,
+                  "total_tokens": prompt_tokens + completion_tokens},
+    });
+    http("200 OK", "", &v.to_string())
+}
+
+#[tokio::test]
+async fn a_rejected_answer_carries_what_the_server_billed() {
+    // Both turns break the schema and are billed 1000 + 100 tokens each.
+    let s = Server::start(vec![Reply::Raw(completion_billed(
+        r#"{"skill":"jump"}"#,
+        1000,
+        100,
+    ))])
+    .await;
+    let (r, _) = call(config(&s.url), &schema_request()).await;
+    let e = r.unwrap_err();
+    assert!(e.is_invalid_answer(), "{e}");
+    let usage = *e.billed_usage().expect("a rejected answer is billed");
+    assert_eq!((usage.prompt_tokens, usage.completion_tokens), (2000, 200));
+    assert_eq!(usage.source, UsageSource::Reported);
+
+    // The repair turn fails after the first, billed, answer: still an invalid answer, still billed.
+    let s = Server::start(vec![
+        Reply::Raw(completion_billed(r#"{"skill":"jump"}"#, 1000, 100)),
+        status("400 Bad Request"),
+    ])
+    .await;
+    let (r, _) = call(config(&s.url), &schema_request()).await;
+    let e = r.unwrap_err();
+    assert!(
+        matches!(&e, LlmError::InvalidAnswer { reason, raw, attempts: 2, .. }
+            if reason.contains("repair turn failed") && raw.contains("jump")),
+        "{e}"
+    );
+    assert_eq!(e.billed_usage().map(|u| u.prompt_tokens), Some(1000));
+
+    // A 2xx that is not a chat completion but reports usage is billed too.
+    let s = Server::start(vec![Reply::Raw(http(
+        "200 OK",
+        "",
+        r#"{"choices":[],"usage":{"prompt_tokens":30,"completion_tokens":4}}"#,
+    ))])
+    .await;
+    let (r, _) = call(config(&s.url), &schema_request()).await;
+    let e = r.unwrap_err();
+    assert!(matches!(e, LlmError::MalformedResponse { .. }), "{e}");
+    assert_eq!(e.billed_usage().map(|u| u.completion_tokens), Some(4));
+}
+
+/// A key that no pattern recognises: only the configured key itself can be redacted.
+const PLAIN_KEY: &str = "local-key-7f3a9c2e51";
+
+fn plain_config(url: &str) -> OpenAiConfig {
+    let mut c = config(url);
+    c.api_key = Some(ApiKey::new(PLAIN_KEY));
+    c
+}
+
+#[tokio::test]
+async fn an_echoed_key_is_redacted_from_answers_invalid_answers_and_errors() {
+    // In a valid answer (text, parsed JSON, model id), also behind a JSON escape.
+    let content = format!(r#"{{"skill":"walk_to","note":"you sent {PLAIN_KEY}"}}"#);
+    let body = http(
+        "200 OK",
+        "",
+        &serde_json::json!({
+            "model": PLAIN_KEY,
+            "choices": [{"index": 0, "message": {"role": "assistant", "content": content}}],
+            "usage": {"prompt_tokens": 5, "completion_tokens": 5},
+        })
+        .to_string(),
+    );
+    let escaped = format!(
+        r#"{{"skill":"walk_to","note":"\u006c{}"}}"#,
+        &PLAIN_KEY[1..]
+    );
+    for reply in [body, completion_billed(&escaped, 5, 5)] {
+        let s = Server::start(vec![Reply::Raw(reply)]).await;
+        let (r, _) = call(plain_config(&s.url), &schema_request()).await;
+        let r = r.unwrap();
+        let all = format!("{} {:?} {} {r:?}", r.text, r.json, r.model);
+        assert!(!all.contains(PLAIN_KEY), "key leaked: {all}");
+        assert!(r.text.contains("[redacted]"), "{}", r.text);
+        assert_eq!(
+            r.json,
+            arbornav_llm::extract_json(&r.text),
+            "text and JSON agree"
+        );
+    }
+    // In an invalid answer: its raw text and its reason (which quotes the value).
+    let s = Server::start(vec![Reply::Raw(completion_billed(
+        &format!(r#"{{"skill":"{PLAIN_KEY}"}}"#),
+        5,
+        5,
+    ))])
+    .await;
+    let (r, _) = call(plain_config(&s.url), &schema_request()).await;
+    let e = r.unwrap_err();
+    assert!(e.is_invalid_answer(), "{e}");
+    let all = format!("{e} {e:?}");
+    assert!(!all.contains(PLAIN_KEY), "key leaked: {all}");
+    // The repair turn sent back carries no key either.
+    assert!(!s.requests()[1].contains(PLAIN_KEY), "{}", s.requests()[1]);
+    // In error bodies, retried and not.
+    for line in ["500 Internal Server Error", "401 Unauthorized"] {
+        let s = Server::start(vec![Reply::Raw(http(
+            line,
+            "",
+            &format!(r#"{{"error":{{"message":"bad key {PLAIN_KEY}"}}}}"#),
+        ))])
+        .await;
+        let (r, _) = call(plain_config(&s.url), &schema_request()).await;
+        let e = r.unwrap_err();
+        let all = format!("{e} {e:?}");
+        assert!(!all.contains(PLAIN_KEY), "key leaked: {all}");
+    }
+    // In a malformed 2xx body.
+    let s = Server::start(vec![Reply::Raw(http(
+        "200 OK",
+        "",
+        &format!(r#"{{"echo":"{PLAIN_KEY}","choices":[]}}"#),
+    ))])
+    .await;
+    let (r, _) = call(plain_config(&s.url), &schema_request()).await;
+    let e = r.unwrap_err();
+    assert!(!format!("{e} {e:?}").contains(PLAIN_KEY), "{e}");
+}
+
+#[tokio::test]
+async fn a_deeply_nested_answer_is_reported_as_such() {
+    let deep = "[".repeat(100_000);
+    let s = Server::start(vec![Reply::Raw(completion(&deep, true))]).await;
+    let (r, _) = call(config(&s.url), &schema_request()).await;
+    match r.unwrap_err() {
+        LlmError::InvalidAnswer { reason, .. } => {
+            assert!(reason.contains("nested too deeply"), "{reason}");
+            assert!(reason.len() < 200, "{reason}");
+        }
+        e => panic!("wrong error {e}"),
+    }
+}
+
+#[tokio::test]
+async fn a_huge_number_is_reported_compactly() {
+    let request = ChatRequest::new(vec![Message::user("x?")])
+        .with_schema(
+            "x",
+            serde_json::json!({"type": "object", "properties": {"x": {"type": "number", "maximum": 10}}}),
+        )
+        .with_seed(1);
+    let s = Server::start(vec![Reply::Raw(completion(r#"{"x": 1e308}"#, true))]).await;
+    let (r, _) = call(config(&s.url), &request).await;
+    match r.unwrap_err() {
+        LlmError::InvalidAnswer { reason, .. } => {
+            assert!(reason.contains("1e308"), "{reason}");
+            assert!(reason.len() < 100, "{reason}");
+        }
+        e => panic!("wrong error {e}"),
+    }
+}

@@ -196,8 +196,10 @@ async fn live_1_structured_output_usage_and_fallback() {
             raw,
             attempts,
             reason,
+            usage,
         }) => {
             assert_eq!(attempts, 2, "one repair turn");
+            assert!(usage.completion_tokens > 0, "the rejected answer is billed");
             eprintln!("text mode: invalid after repair ({reason}); said {raw:.120}");
         }
         Err(e) => panic!("text mode failed with a non-answer error: {e}"),

@@ -785,8 +785,27 @@ impl Episode<'_, '_> {
                     .ok_or_else(|| "the answer contains no JSON".to_owned())
             }
             Err(e) => {
+                // A call can fail after the server billed it (a rejected answer): it is paid for,
+                // and the episode's cost (which the cost cap reads) includes it.
+                let cost_usd = match self.planner.ledger.record_failed(
+                    name,
+                    &e,
+                    &self.planner.config.pricing_model,
+                ) {
+                    Ok(c) => c,
+                    Err(pe) => {
+                        self.log(LogLevel::Warning, format!("{name} call not priced: {pe}"));
+                        0.0
+                    }
+                };
+                self.cost_usd += cost_usd;
                 let stats = self.roles.entry(name.to_owned()).or_default();
                 stats.calls += 1;
+                if let Some(usage) = e.billed_usage() {
+                    stats.prompt_tokens += u64::from(usage.prompt_tokens);
+                    stats.completion_tokens += u64::from(usage.completion_tokens);
+                }
+                stats.cost_usd += cost_usd;
                 let error = e.to_string();
                 if e.is_invalid_answer() {
                     stats.invalid_answers += 1;
@@ -804,7 +823,7 @@ impl Episode<'_, '_> {
                     request,
                     response: None,
                     error: Some(error.clone()),
-                    cost_usd: 0.0,
+                    cost_usd,
                 }));
                 Err(error)
             }

@@ -14,11 +14,11 @@ pub use config::{
     RetryPolicy, StructuredMode, StructuredPolicy,
 };
 
-use crate::error::{LlmError, excerpt, redact_keys};
+use crate::error::{LlmError, Redactor, redact_keys};
 use crate::model::{
     BackendInfo, ChatModel, ChatRequest, ChatResponse, Message, Usage, UsageSource,
 };
-use crate::schema::{extract_json, validate};
+use crate::schema::{extract_json, no_json_reason, validate};
 use crate::tokens::{count_chat_tokens, count_tokens};
 use endpoint::EndpointState;
 use retry::{Backoff, is_retryable_status, parse_retry_after};
@@ -55,6 +55,8 @@ struct Inner {
     client: reqwest::Client,
     endpoint: Arc<EndpointState>,
     backoff: Backoff,
+    /// Removes the key from everything the server sends back (a server may echo it).
+    redactor: Redactor,
 }
 
 /// What one HTTP exchange (with retries) produced.
@@ -119,6 +121,7 @@ impl OpenAiModel {
             })?;
         let endpoint = endpoint::endpoint_state(&public_endpoint, &config.limits);
         let backoff = Backoff::new(config.jitter_seed);
+        let redactor = Redactor::new(config.api_key.as_ref().map(ApiKey::expose));
         Ok(Self {
             inner: Arc::new(Inner {
                 url: format!("{base}/chat/completions"),
@@ -127,6 +130,7 @@ impl OpenAiModel {
                 client,
                 endpoint,
                 backoff,
+                redactor,
                 config,
             }),
         })
@@ -290,7 +294,7 @@ impl Inner {
         if (200..300).contains(&status) {
             return Ok(body);
         }
-        let body_excerpt = excerpt(&body, EXCERPT_CHARS);
+        let body_excerpt = self.redactor.excerpt(&body, EXCERPT_CHARS);
         if status == 429 && wire::error_code(&body).as_deref() == Some("insufficient_quota") {
             return Err(AttemptError::Fatal(LlmError::InsufficientQuota {
                 body_excerpt,
@@ -327,15 +331,17 @@ impl Inner {
             };
         }
         if e.is_builder() {
-            return AttemptError::Fatal(LlmError::Config(transport_message(
+            return AttemptError::Fatal(LlmError::Config(self.redactor.text(&transport_message(
                 e,
                 &self.url,
                 &self.public_url,
-            )));
+            ))));
         }
         AttemptError::Retryable {
             error: LlmError::Transport {
-                message: transport_message(e, &self.url, &self.public_url),
+                message: self
+                    .redactor
+                    .text(&transport_message(e, &self.url, &self.public_url)),
                 attempts: 0,
             },
             retry_after: None,
@@ -398,10 +404,13 @@ struct Turn {
     usage: Option<Usage>,
 }
 
-fn parse_turn(body: &[u8]) -> Result<Turn, LlmError> {
+/// Parses one 2xx body. Every text taken from it passes through `redactor` here, where the answer
+/// enters the crate: nothing downstream (parsed JSON, records, errors, logs) can hold an echoed key.
+fn parse_turn(body: &[u8], redactor: &Redactor) -> Result<Turn, LlmError> {
     let malformed = |reason: String| LlmError::MalformedResponse {
-        reason,
-        body_excerpt: excerpt(body, EXCERPT_CHARS),
+        reason: redactor.text(&reason),
+        body_excerpt: redactor.excerpt(body, EXCERPT_CHARS),
+        usage: billed_usage_of(body),
     };
     // serde_json checks UTF-8 and stops at nesting depth 128.
     let wire: wire::WireResponse =
@@ -412,35 +421,50 @@ fn parse_turn(body: &[u8]) -> Result<Turn, LlmError> {
         .next()
         .ok_or_else(|| malformed("no choices".into()))?;
     let text = match (choice.message.content, choice.message.refusal) {
-        (Some(c), _) => c,
-        (None, Some(refusal)) => format!("(refusal) {refusal}"),
+        (Some(c), _) => redactor.answer(&c),
+        (None, Some(refusal)) => format!("(refusal) {}", redactor.text(&refusal)),
         (None, None) => String::new(),
     };
     if choice.finish_reason.as_deref() == Some("length") {
         tracing::debug!("the answer was cut at max_tokens");
     }
-    let usage = wire.usage.and_then(|u| {
-        Some(Usage {
-            prompt_tokens: saturating_u32(u.prompt_tokens?),
-            completion_tokens: saturating_u32(u.completion_tokens?),
-            cached_prompt_tokens: saturating_u32(
-                u.prompt_tokens_details
-                    .and_then(|d| d.cached_tokens)
-                    .unwrap_or(0),
-            ),
-            source: UsageSource::Reported,
-        })
-    });
+    let usage = wire.usage.and_then(reported_usage);
     Ok(Turn {
         text,
-        model: wire.model,
+        model: wire.model.map(|m| redactor.text(&m)),
         usage,
     })
 }
 
+fn reported_usage(u: wire::WireUsage) -> Option<Usage> {
+    Some(Usage {
+        prompt_tokens: saturating_u32(u.prompt_tokens?),
+        completion_tokens: saturating_u32(u.completion_tokens?),
+        cached_prompt_tokens: saturating_u32(
+            u.prompt_tokens_details
+                .and_then(|d| d.cached_tokens)
+                .unwrap_or(0),
+        ),
+        source: UsageSource::Reported,
+    })
+}
+
+/// The usage a 2xx body reports even though it is not a chat completion (a server that bills an answer
+/// it then fails to deliver): read leniently from a top-level `usage` object.
+fn billed_usage_of(body: &[u8]) -> Option<Usage> {
+    #[derive(serde::Deserialize)]
+    struct UsageOnly {
+        usage: Option<wire::WireUsage>,
+    }
+    serde_json::from_slice::<UsageOnly>(body)
+        .ok()?
+        .usage
+        .and_then(reported_usage)
+}
+
 /// Text → JSON value valid for the schema, or the reason why not.
 fn check_answer(text: &str, schema: &serde_json::Value) -> Result<serde_json::Value, String> {
-    let value = extract_json(text).ok_or_else(|| "the answer contains no JSON value".to_owned())?;
+    let value = extract_json(text).ok_or_else(|| no_json_reason(text))?;
     validate(schema, &value).map(|()| value)
 }
 
@@ -466,7 +490,9 @@ impl ChatModel for OpenAiModel {
         let mut messages: Vec<Message> = request.messages.clone();
         let mut attempts = 0u32;
         let mut usage = Usage::default();
-        let mut repaired = false;
+        // The rejected first answer while its repair turn is in flight: if that turn fails, the call
+        // is still an invalid answer, and its billed tokens stay with it.
+        let mut rejected: Option<(String, String)> = None;
         let mut mode = self.current_mode();
         loop {
             let body = wire::request_body(&cfg.model, &messages, request, mode, cfg.strict_schema);
@@ -486,11 +512,12 @@ impl ChatModel for OpenAiModel {
                     let next = match (cfg.structured, mode.fallback(), request.schema.is_some()) {
                         (StructuredPolicy::Auto, Some(next), true) => next,
                         _ => {
-                            return Err(LlmError::Http {
+                            let e = LlmError::Http {
                                 status,
-                                body_excerpt: excerpt(&body, EXCERPT_CHARS),
+                                body_excerpt: inner.redactor.excerpt(&body, EXCERPT_CHARS),
                                 attempts,
-                            });
+                            };
+                            return Err(after_billed_turns(e, &usage, rejected, attempts));
                         }
                     };
                     tracing::info!(from = mode.as_str(), to = next.as_str(), endpoint = %inner.public_endpoint, "server refused the response_format; falling back");
@@ -500,11 +527,16 @@ impl ChatModel for OpenAiModel {
                 }
                 Err(TurnError::Fatal(e)) => {
                     let n = attempt_count(&e);
-                    return Err(with_attempts(e, attempts + n));
+                    attempts += n;
+                    let e = with_attempts(e, attempts);
+                    return Err(after_billed_turns(e, &usage, rejected, attempts));
                 }
             };
             attempts += exchange.attempts;
-            let turn = parse_turn(&exchange.body).map_err(|e| with_attempts(e, attempts))?;
+            let turn = match parse_turn(&exchange.body, &inner.redactor) {
+                Ok(turn) => turn,
+                Err(e) => return Err(after_billed_turns(e, &usage, rejected, attempts)),
+            };
             let turn_usage = turn.usage.unwrap_or_else(|| Usage {
                 prompt_tokens: prompt_estimate,
                 cached_prompt_tokens: 0,
@@ -517,9 +549,9 @@ impl ChatModel for OpenAiModel {
                 None => None,
                 Some(schema) => match check_answer(&turn.text, &schema.schema) {
                     Ok(v) => Some(v),
-                    Err(reason) if cfg.repair_turn && !repaired => {
-                        repaired = true;
+                    Err(reason) if cfg.repair_turn && rejected.is_none() => {
                         tracing::debug!(%reason, "invalid answer; sending one repair turn");
+                        rejected = Some((reason.clone(), turn.text.clone()));
                         messages.push(Message::assistant(turn.text.clone()));
                         messages.push(Message::user(format!(
                             "Your answer is invalid: {reason}. Reply again with only the corrected JSON value, \
@@ -533,6 +565,7 @@ impl ChatModel for OpenAiModel {
                             reason,
                             raw: turn.text,
                             attempts,
+                            usage,
                         });
                     }
                 },
@@ -557,6 +590,30 @@ impl ChatModel for OpenAiModel {
     }
 }
 
+/// A call's failure with what its earlier turns were billed. Without an earlier billed turn, `e` as it is.
+/// When the repair turn of a rejected answer fails, the call is that invalid answer (the model did
+/// answer), its reason saying why the repair is missing, and its usage every billed turn.
+fn after_billed_turns(
+    e: LlmError,
+    billed: &Usage,
+    rejected: Option<(String, String)>,
+    attempts: u32,
+) -> LlmError {
+    let mut usage = *billed;
+    if let Some(u) = e.billed_usage() {
+        add_usage(&mut usage, u);
+    }
+    match rejected {
+        Some((reason, raw)) => LlmError::InvalidAnswer {
+            reason: format!("{reason}; the repair turn failed: {e}"),
+            raw,
+            attempts,
+            usage,
+        },
+        None => e,
+    }
+}
+
 /// The attempts an error of one turn already counts (0 for errors without a count).
 fn attempt_count(e: &LlmError) -> u32 {
     match e {
@@ -573,7 +630,7 @@ mod tests {
 
     #[test]
     fn parses_usage_and_tolerates_missing_fields() {
-        let t = parse_turn(br#"{"model":"m1","choices":[{"message":{"content":"{}"}}],"usage":{"prompt_tokens":5,"completion_tokens":2,"prompt_tokens_details":{"cached_tokens":1}}}"#).unwrap();
+        let t = parse_turn(br#"{"model":"m1","choices":[{"message":{"content":"{}"}}],"usage":{"prompt_tokens":5,"completion_tokens":2,"prompt_tokens_details":{"cached_tokens":1}}}"#, &Redactor::default()).unwrap();
         assert_eq!(t.text, "{}");
         assert_eq!(t.model.as_deref(), Some("m1"));
         let u = t.usage.unwrap();
@@ -581,7 +638,11 @@ mod tests {
             (u.prompt_tokens, u.completion_tokens, u.cached_prompt_tokens),
             (5, 2, 1)
         );
-        let t = parse_turn(br#"{"choices":[{"message":{"content":null}}]}"#).unwrap();
+        let t = parse_turn(
+            br#"{"choices":[{"message":{"content":null}}]}"#,
+            &Redactor::default(),
+        )
+        .unwrap();
         assert!(t.usage.is_none() && t.text.is_empty());
         for bad in [
             &b"not json"[..],
@@ -590,13 +651,13 @@ mod tests {
             &[0xff, 0xfe][..],
         ] {
             assert!(matches!(
-                parse_turn(bad),
+                parse_turn(bad, &Redactor::default()),
                 Err(LlmError::MalformedResponse { .. })
             ));
         }
         let deep = "[".repeat(100_000);
         assert!(matches!(
-            parse_turn(deep.as_bytes()),
+            parse_turn(deep.as_bytes(), &Redactor::default()),
             Err(LlmError::MalformedResponse { .. })
         ));
     }
