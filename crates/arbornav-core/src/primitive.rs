@@ -41,8 +41,22 @@ impl Target {
 impl fmt::Display for Target {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Target::Point { x, y } => write!(f, "({x:.2}, {y:.2})"),
+            Target::Point { x, y } => write!(f, "({}, {})", Coord(*x), Coord(*y)),
             Target::Beside { object, side } => write!(f, "beside {object} ({side} side)"),
+        }
+    }
+}
+
+/// A coordinate in messages: metres with two decimals, in scientific notation from 1e9 m on, so that a
+/// hostile `1e308` is not spelled out in 309 digits (in-range values print exactly as `{:.2}`).
+struct Coord(f64);
+
+impl fmt::Display for Coord {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.abs() < 1e9 || !self.0.is_finite() {
+            write!(f, "{:.2}", self.0)
+        } else {
+            write!(f, "{:.2e}", self.0)
         }
     }
 }
@@ -208,13 +222,31 @@ pub enum PrimitiveError {
     UnknownObject(ObjectId),
     #[error("target coordinates are not finite numbers")]
     NonFiniteTarget,
-    #[error("target ({x:.2}, {y:.2}) is outside the feasible area")]
+    #[error("target ({}, {}) is outside the feasible area", Coord(*x), Coord(*y))]
     OutsideArea { x: f64, y: f64 },
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn huge_coordinates_print_compactly() {
+        let p = Primitive::walk_to(Target::point(1e308, -2.5));
+        assert_eq!(p.to_string(), "walk_to (1.00e308, -2.50)");
+        let e = PrimitiveError::OutsideArea {
+            x: -1e308,
+            y: 0.125,
+        };
+        assert_eq!(
+            e.to_string(),
+            "target (-1.00e308, 0.12) is outside the feasible area"
+        );
+        assert_eq!(
+            Target::point(3.456, 999_999_999.0).to_string(),
+            "(3.46, 999999999.00)"
+        );
+    }
 
     #[test]
     fn equal_actions_share_a_key() {
