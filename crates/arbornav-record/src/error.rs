@@ -9,28 +9,26 @@ pub enum RecordError {
     /// Recordings are never overwritten: an existing file is someone's data.
     #[error("recording file {path} already exists (recordings are never overwritten)")]
     FileExists { path: PathBuf },
-    /// The file (or its folder) could not be created or read.
-    #[error("cannot {action} {path}: {source}")]
+    /// The file (or its folder) could not be created or read. The OS error is part of the message,
+    /// not a separate source, so that a chain of contexts prints it once.
+    #[error("cannot {action} {path}: {error}")]
     Io {
         action: &'static str,
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The MCAP writer failed (writing metadata, an attachment, flushing, closing).
-    #[error("MCAP writer failed to {action} {path}: {source}")]
+    #[error("MCAP writer failed to {action} {path}: {error}")]
     Writer {
         action: &'static str,
         path: PathBuf,
-        #[source]
-        source: foxglove::FoxgloveError,
+        error: foxglove::FoxgloveError,
     },
     /// A message could not be turned into JSON.
-    #[error("cannot encode a message for topic {topic}: {source}")]
+    #[error("cannot encode a message for topic {topic}: {error}")]
     Encode {
         topic: &'static str,
-        #[source]
-        source: serde_json::Error,
+        error: serde_json::Error,
     },
     /// Errors happened while events were being recorded; the file may lack some messages.
     #[error("{count} error(s) while recording {path}; the first: {first}")]

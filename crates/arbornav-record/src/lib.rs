@@ -54,7 +54,10 @@ mod topics;
 
 pub use error::RecordError;
 pub use meta::{DEFAULT_EXECUTOR, FORMAT, METADATA_NAME, RecordingMeta};
-pub use reader::{ExecutedPrimitive, RecordedEpisode, read_episode, read_episode_bytes};
+pub use reader::{
+    ExecutedPrimitive, Integrity, RawMessage, RecordedEpisode, read_episode, read_episode_bytes,
+    read_messages,
+};
 pub use recorder::{McapRecorder, RecordingStats};
 pub use scene::{ROBOT_FRAME, WORLD_FRAME};
 pub use timeline::{describe_event, timeline_line};

@@ -1,7 +1,9 @@
 //! Reading an episode back from its MCAP file: metadata, scenario, and the events of the arbornav channels.
 //!
 //! Reads sequentially, so a file without a footer (a process killed mid-episode) gives every complete
-//! chunk; the first broken record ends the read with a note. Never panics on any input.
+//! chunk; the first broken record ends the read with a note, and [`Integrity`] says what the file lacks:
+//! nothing, only its index (every message is there), its end (cut), or a damaged record (corrupt).
+//! Never panics on any input.
 
 use crate::RecordError;
 use crate::meta::{METADATA_NAME, RecordingMeta};
@@ -27,6 +29,45 @@ pub struct ExecutedPrimitive {
     pub world: Option<WorldSnapshot>,
 }
 
+/// What state a recording's bytes are in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrity {
+    /// Every record, the footer and the closing magic are there and check.
+    Complete,
+    /// The data section is complete (its end record was read: every message is there), but what
+    /// follows it (summary, index, footer, closing magic) is cut or damaged. Foxglove and the official
+    /// readers may refuse the file; replay and rerun work.
+    IndexIncomplete,
+    /// The file ends inside the data section (a process killed mid-episode): every complete chunk was
+    /// read, later events are missing.
+    Truncated,
+    /// A record inside the file is damaged (bad chunk CRC, a chunk that does not decompress, a record
+    /// that does not parse): reading stopped there, later events are missing.
+    Corrupt,
+}
+
+impl Integrity {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Integrity::Complete => "complete",
+            Integrity::IndexIncomplete => "index incomplete",
+            Integrity::Truncated => "truncated",
+            Integrity::Corrupt => "corrupt",
+        }
+    }
+
+    /// Whether every recorded message was read (the file may still lack its index).
+    pub fn data_complete(self) -> bool {
+        matches!(self, Integrity::Complete | Integrity::IndexIncomplete)
+    }
+}
+
+impl std::fmt::Display for Integrity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// An episode as read back from its recording.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedEpisode {
@@ -43,8 +84,11 @@ pub struct RecordedEpisode {
     pub summary: Option<EpisodeSummary>,
     /// Messages read per topic.
     pub message_counts: BTreeMap<String, u64>,
-    /// The file had no footer or ended in a broken record: only its complete chunks were read.
+    /// Some messages may be missing: the file was cut inside its data section or a record in it is
+    /// damaged ([`Integrity::Truncated`] or [`Integrity::Corrupt`]); only what came before was read.
     pub truncated: bool,
+    /// What state the file is in (complete, index incomplete, truncated, corrupt).
+    pub integrity: Integrity,
     /// What was skipped or odd (a message that did not decode, where the file broke off).
     pub notes: Vec<String>,
 }
@@ -71,8 +115,19 @@ impl RecordedEpisode {
     /// One line per event ("    3.20 s  step 2 push_to red_box -> ...: ok, ..."), then one per note.
     pub fn timeline(&self) -> Vec<String> {
         let mut lines: Vec<String> = self.events.iter().map(timeline_line).collect();
-        if self.truncated {
-            lines.push("(recording truncated: the episode's end is missing)".to_string());
+        match self.integrity {
+            Integrity::Complete => {}
+            Integrity::IndexIncomplete => lines.push(
+                "(recording's index is incomplete: every message is present, the footer is missing or damaged)"
+                    .to_string(),
+            ),
+            Integrity::Truncated => {
+                lines.push("(recording truncated: the episode's end is missing)".to_string())
+            }
+            Integrity::Corrupt => lines.push(
+                "(recording corrupt: reading stopped at a damaged record; later events are missing)"
+                    .to_string(),
+            ),
         }
         lines.extend(self.notes.iter().map(|n| format!("note: {n}")));
         lines
@@ -84,10 +139,10 @@ impl RecordedEpisode {
 /// Fails if the file cannot be read, is not MCAP, or has no `arbornav` metadata.
 pub fn read_episode(path: impl AsRef<Path>) -> Result<RecordedEpisode, RecordError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+    let bytes = std::fs::read(path).map_err(|error| RecordError::Io {
         action: "read",
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     read_episode_bytes(&bytes, path)
 }
@@ -108,7 +163,8 @@ pub fn read_episode_bytes(
             .with_record_length_limit(limit),
     );
     let mut rest = bytes;
-    let mut broke: Option<String> = None;
+    // Why reading stopped early, and whether because the bytes ran out (a cut) or a record is damaged.
+    let mut broke: Option<(String, bool)> = None;
     while let Some(event) = reader.next_event() {
         match event {
             Ok(LinearReadEvent::ReadRequest(need)) => {
@@ -122,40 +178,112 @@ pub fn read_episode_bytes(
                 match mcap::parse_record(opcode, data) {
                     Ok(record) => scan.record(record),
                     Err(e) => {
-                        broke = Some(format!(
-                            "record with opcode {opcode:#04x} does not parse: {e}"
+                        broke = Some((
+                            format!("record with opcode {opcode:#04x} does not parse: {e}"),
+                            false,
                         ));
                         break;
                     }
                 }
             }
             Err(e) => {
-                broke = Some(e.to_string());
+                let cut = matches!(e, mcap::McapError::UnexpectedEof);
+                broke = Some((e.to_string(), cut));
                 break;
             }
         }
     }
     let offset = bytes.len() - rest.len();
     if !scan.header_seen {
-        let reason = broke.unwrap_or_else(|| "no header record".to_string());
+        let reason = broke.map_or_else(|| "no header record".to_string(), |(why, _)| why);
         return Err(RecordError::NotMcap { path, reason });
     }
-    let truncated = !scan.footer_seen;
-    if let Some(why) = &broke {
+    let integrity = match &broke {
+        None if scan.footer_seen => Integrity::Complete,
+        // Every record up to the data section's end was read: only the index part is missing.
+        _ if scan.data_end_seen => Integrity::IndexIncomplete,
+        Some((_, false)) => Integrity::Corrupt,
+        _ => Integrity::Truncated,
+    };
+    if let Some((why, _)) = &broke {
         scan.notes.push(format!(
             "reading stopped near byte {offset} of {}: {why}",
             bytes.len()
         ));
-    } else if truncated {
+    } else if !scan.footer_seen {
         scan.notes
             .push("the file ends without a footer".to_string());
     }
-    scan.finish(path, truncated)
+    scan.finish(path, integrity)
+}
+
+/// One message as stored, decompressed: its topic, log time and payload bytes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RawMessage {
+    pub topic: String,
+    pub log_time_ns: u64,
+    pub data: Vec<u8>,
+}
+
+/// Every message of an MCAP file in file order, decompressed from its chunks, for checks over the bytes
+/// a recording actually holds (e.g. that no secret is in any of them). Reads sequentially up to the first
+/// broken record, like [`read_episode_bytes`]; fails only when the bytes are not MCAP at all.
+pub fn read_messages(bytes: &[u8], path: impl AsRef<Path>) -> Result<Vec<RawMessage>, RecordError> {
+    let limit = bytes.len().saturating_mul(64).max(64 << 20);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(limit),
+    );
+    let mut rest = bytes;
+    let mut channels: BTreeMap<u16, String> = BTreeMap::new();
+    let mut out = Vec::new();
+    let mut header_seen = false;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(rest.len());
+                let (head, tail) = rest.split_at(n);
+                reader.insert(n).copy_from_slice(head);
+                reader.notify_read(n);
+                rest = tail;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                match mcap::parse_record(opcode, data) {
+                    Ok(Record::Header(_)) => header_seen = true,
+                    Ok(Record::Channel(c)) => {
+                        channels.insert(c.id, c.topic);
+                    }
+                    Ok(Record::Message { header, data }) => out.push(RawMessage {
+                        topic: channels
+                            .get(&header.channel_id)
+                            .cloned()
+                            .unwrap_or_default(),
+                        log_time_ns: header.log_time,
+                        data: data.into_owned(),
+                    }),
+                    Ok(_) => {}
+                    Err(_) => break,
+                }
+            }
+            Err(e) => {
+                if !header_seen {
+                    return Err(RecordError::NotMcap {
+                        path: path.as_ref().to_path_buf(),
+                        reason: e.to_string(),
+                    });
+                }
+                break;
+            }
+        }
+    }
+    Ok(out)
 }
 
 #[derive(Default)]
 struct Scan {
     header_seen: bool,
+    data_end_seen: bool,
     footer_seen: bool,
     channels: BTreeMap<u16, String>,
     metadata: Option<BTreeMap<String, String>>,
@@ -187,6 +315,7 @@ impl Scan {
         match record {
             Record::Header(_) => self.header_seen = true,
             Record::Footer(_) => self.footer_seen = true,
+            Record::DataEnd(_) => self.data_end_seen = true,
             Record::Channel(c) => {
                 self.channels.insert(c.id, c.topic);
             }
@@ -248,7 +377,11 @@ impl Scan {
         });
     }
 
-    fn finish(mut self, path: PathBuf, truncated: bool) -> Result<RecordedEpisode, RecordError> {
+    fn finish(
+        mut self,
+        path: PathBuf,
+        integrity: Integrity,
+    ) -> Result<RecordedEpisode, RecordError> {
         let Some(metadata) = self.metadata.take() else {
             return Err(RecordError::NotAnEpisode {
                 path,
@@ -303,7 +436,8 @@ impl Scan {
             primitives,
             summary,
             message_counts: self.counts,
-            truncated,
+            truncated: !integrity.data_complete(),
+            integrity,
             notes: self.notes,
         })
     }

@@ -91,15 +91,15 @@ fn writer_error(action: &'static str, path: &Path, source: FoxgloveError) -> Rec
                 path: path.to_path_buf(),
             }
         }
-        FoxgloveError::IoError(source) => RecordError::Io {
+        FoxgloveError::IoError(error) => RecordError::Io {
             action,
             path: path.to_path_buf(),
-            source,
+            error,
         },
-        source => RecordError::Writer {
+        error => RecordError::Writer {
             action,
             path: path.to_path_buf(),
-            source,
+            error,
         },
     }
 }
@@ -114,10 +114,10 @@ impl McapRecorder {
             return Err(RecordError::FileExists { path });
         }
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|source| RecordError::Io {
+            std::fs::create_dir_all(parent).map_err(|error| RecordError::Io {
                 action: "create the folder of",
                 path: path.clone(),
-                source,
+                error,
             })?;
         }
         let context = Context::new();
@@ -154,7 +154,7 @@ impl McapRecorder {
                 .find(|t| t.topic == topic)
                 .map_or("", |t| t.schema_name);
             let bytes = serde_json::to_vec(&schema)
-                .map_err(|source| RecordError::Encode { topic, source })?;
+                .map_err(|error| RecordError::Encode { topic, error })?;
             let channel = typed(topic)
                 .message_encoding("json")
                 .schema(Schema::new(name, "jsonschema", bytes))
@@ -230,10 +230,10 @@ impl Open {
         } = self;
         let closed = writer.close().map_err(|e| writer_error("close", path, e));
         let closed = closed.and_then(|mut w| {
-            std::io::Write::flush(&mut w).map_err(|source| RecordError::Io {
+            std::io::Write::flush(&mut w).map_err(|error| RecordError::Io {
                 action: "flush",
                 path: path.to_path_buf(),
-                source,
+                error,
             })
         });
         if let Some(first) = first_error {
@@ -245,10 +245,10 @@ impl Open {
         }
         closed?;
         let bytes = std::fs::metadata(path)
-            .map_err(|source| RecordError::Io {
+            .map_err(|error| RecordError::Io {
                 action: "measure",
                 path: path.to_path_buf(),
-                source,
+                error,
             })?
             .len();
         Ok(RecordingStats {
@@ -292,7 +292,7 @@ impl Open {
                 channel.log_with_meta(&bytes, PartialMetadata { log_time: Some(ns) });
                 self.count(topic);
             }
-            (Err(source), _) => self.fail(RecordError::Encode { topic, source }),
+            (Err(error), _) => self.fail(RecordError::Encode { topic, error }),
             (Ok(_), None) => {}
         }
     }
@@ -316,9 +316,9 @@ impl Open {
                 channel.log_with_meta(&bytes, PartialMetadata { log_time: Some(ns) });
                 self.count(TOPIC_MOTION);
             }
-            (Err(source), _) => self.fail(RecordError::Encode {
+            (Err(error), _) => self.fail(RecordError::Encode {
                 topic: TOPIC_MOTION,
-                source,
+                error,
             }),
             (Ok(_), None) => {}
         }

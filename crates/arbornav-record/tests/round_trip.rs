@@ -205,8 +205,12 @@ fn a_file_cut_mid_way_gives_its_complete_chunks() {
     let bytes = std::fs::read(&path).unwrap();
     let full = read_episode_bytes(&bytes, &path).unwrap();
     let mut seen_partial = false;
+    // Cuts inside the data section, which ends where the footer says the summary starts (a cut after
+    // it, in the index, loses no message: tests/integrity.rs).
+    let footer = bytes.len() - 8 - 29;
+    let data_len = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().unwrap()) as f64;
     for fraction in [0.35, 0.5, 0.8, 0.97] {
-        let cut = &bytes[..(bytes.len() as f64 * fraction) as usize];
+        let cut = &bytes[..(data_len * fraction) as usize];
         let cut_path = scratch(&format!("truncated-{}", (fraction * 100.0) as u32));
         std::fs::write(&cut_path, cut).unwrap();
         let ep = read_episode(&cut_path).unwrap();

@@ -1,9 +1,9 @@
 //! The subcommands other than the benchmark.
 
 use crate::{RunArgs, build_model, load_scenario, planner_options};
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use arbornav::planner::{EpisodeEvent, EventSink, Method, TimedEvent};
-use arbornav::record::{McapRecorder, read_episode, timeline_line};
+use arbornav::record::{McapRecorder, timeline_line};
 use arbornav::sim::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -148,58 +148,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     })
 }
 
-/// `arbornav replay FILE [--rerun]`
+/// `arbornav replay FILE [--rerun]` (see [`arbornav::replay::command`] for the exit statuses).
 pub fn replay(file: &Path, rerun: bool) -> Result<ExitCode> {
-    let recorded = read_episode(file).with_context(|| format!("cannot read {}", file.display()))?;
-    let m = &recorded.meta;
-    println!(
-        "{}: {} / {} / seed {} / {} {} / {} executor",
-        file.display(),
-        m.scenario,
-        m.method,
-        m.seed,
-        m.backend,
-        m.model,
-        m.executor
-    );
-    for line in recorded.timeline() {
-        println!("{line}");
-    }
-    match &recorded.summary {
-        Some(s) => println!(
-            "\nresult: {} after {} primitives, {} replans, {} LLM calls, {:.5} USD",
-            if s.success { "success" } else { "failure" },
-            s.plan_length,
-            s.replans,
-            recorded.llm_calls.len(),
-            s.cost_usd
-        ),
-        None => println!("\nresult: not recorded (the episode did not finish)"),
-    }
-    if !rerun {
-        return Ok(ExitCode::SUCCESS);
-    }
-    if recorded.truncated {
-        bail!("cannot rerun a truncated recording: its later answers are missing");
-    }
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()?;
-    let report = rt.block_on(arbornav::replay::rerun(
-        &recorded,
-        arbornav::llm::Pricing::embedded()?,
-    ))?;
-    if report.reproduced() {
-        println!(
-            "rerun: all decisions reproduce ({} LLM calls, {} primitives)",
-            report.llm_calls, report.primitives
-        );
-        Ok(ExitCode::SUCCESS)
-    } else {
-        println!("rerun: {} divergence(s):", report.divergences.len());
-        for d in &report.divergences {
-            println!("  {d}");
-        }
-        Ok(ExitCode::FAILURE)
-    }
+    arbornav::replay::command(file, rerun)
 }

@@ -26,10 +26,12 @@
 //! ```
 
 pub mod bench;
+pub mod live;
 mod episode;
 mod paper;
 mod progress;
 pub mod replay;
+pub mod report;
 pub mod results;
 pub mod table;
 

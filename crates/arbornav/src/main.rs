@@ -40,6 +40,23 @@ enum Command {
     Scenario(ScenarioCommand),
     /// Print a recorded episode's timeline; optionally rerun the planner against its recorded answers.
     Replay(ReplayArgs),
+    /// Write DIR/report.html: the table beside the paper's, plots, and per recorded episode a map, the
+    /// primitive tree at every change and the timeline (one self-contained file, no network).
+    Report(ReportArgs),
+}
+
+#[derive(Args, Debug)]
+struct ReportArgs {
+    /// A results folder (with episodes.jsonl; recordings under mcap/ when run with --record).
+    #[arg(default_value = "results")]
+    dir: PathBuf,
+    /// Also write one recorded episode's map and last tree as SVG files into this folder
+    /// (`<stem>-map.svg`, `<stem>-tree.svg`), e.g. for documentation.
+    #[arg(long)]
+    figures: Option<PathBuf>,
+    /// The episode for --figures, by stem (`S4-tree-00`); default: the page's example episode.
+    #[arg(long, requires = "figures")]
+    episode: Option<String>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -53,6 +70,9 @@ enum ScenarioCommand {
     Show {
         /// A scenario file, or a built-in name (S1..S4).
         scenario: String,
+        /// Also write the scenario's top-down map as an SVG file.
+        #[arg(long)]
+        svg: Option<PathBuf>,
     },
 }
 
@@ -112,6 +132,9 @@ struct BenchArgs {
     /// Record one MCAP file per episode under OUT/mcap/.
     #[arg(long)]
     record: bool,
+    /// Do not write OUT/report.html at the end.
+    #[arg(long)]
+    no_report: bool,
     /// Minimum wall time per episode in milliseconds (to watch a run live).
     #[arg(long)]
     pace_ms: Option<u64>,
@@ -147,6 +170,16 @@ struct RunArgs {
     /// recording then plays the motion back at the physics' sampling rate).
     #[arg(long, default_value = "perfect")]
     executor: ExecutorKind,
+    /// Serve the episode live over the Foxglove WebSocket protocol (same topics and schemas as a
+    /// recording) at ADDR; in Foxglove: Open connection → Foxglove WebSocket → ws://ADDR.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = arbornav::live::DEFAULT_LIVE_ADDR)]
+    live: Option<String>,
+    /// With --live: wall time to wait after each executed primitive, so that a person can watch.
+    #[arg(long, default_value_t = 500)]
+    pace_ms: u64,
+    /// With --live: seconds to wait at the start for a Foxglove client to subscribe.
+    #[arg(long, default_value_t = 10)]
+    live_wait_s: u64,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -171,10 +204,13 @@ fn main() -> ExitCode {
         Some(Command::Scenario(ScenarioCommand::Check { files })) => {
             commands::scenario_check(&files)
         }
-        Some(Command::Scenario(ScenarioCommand::Show { scenario })) => {
-            commands::scenario_show(&scenario)
+        Some(Command::Scenario(ScenarioCommand::Show { scenario, svg })) => {
+            commands::scenario_show(&scenario, svg.as_deref())
         }
         Some(Command::Replay(args)) => commands::replay(&args.file, args.rerun),
+        Some(Command::Report(args)) => {
+            commands::report(&args.dir, args.figures.as_deref(), args.episode.as_deref())
+        }
     };
     match result {
         Ok(code) => code,
@@ -320,6 +356,13 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     );
     for (key, err) in &outcome.errors {
         eprintln!("episode {} did not run: {err}", key.stem());
+    }
+    if !args.no_report {
+        // The results are written whatever happens here; a report that cannot be built is said, not fatal.
+        match arbornav::report::write_report(&cfg.out_dir) {
+            Ok(r) => println!("{}", commands::report_line(&r)),
+            Err(e) => eprintln!("warning: no report: {e:#}"),
+        }
     }
     Ok(match outcome.ending {
         Ending::Complete if outcome.errors.is_empty() => ExitCode::SUCCESS,

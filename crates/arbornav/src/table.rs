@@ -101,7 +101,7 @@ pub struct Table {
 }
 
 impl Table {
-    fn cells(&self) -> Vec<[String; 10]> {
+    pub(crate) fn cells(&self) -> Vec<[String; 10]> {
         self.rows
             .iter()
             .map(|r| {
@@ -139,7 +139,7 @@ impl Table {
             .collect()
     }
 
-    const HEADER: [&'static str; 10] = [
+    pub(crate) const HEADER: [&'static str; 10] = [
         "Scenario",
         "Method",
         "SR",

@@ -64,3 +64,54 @@ async fn recorded_episodes_reproduce() {
         let _ = std::fs::remove_file(&path);
     }
 }
+
+#[tokio::test]
+async fn an_edited_answer_is_seen_and_the_first_divergence_reported() {
+    let opts = PlannerOptions::with_pricing(Pricing::embedded().unwrap());
+    let path =
+        std::env::temp_dir().join(format!("arbornav-replay-edit-{}.mcap", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    arbornav::run_episode(
+        &Scenario::builtin("S1").unwrap(),
+        Method::Tree,
+        5,
+        Arc::new(OfflineModel::new()),
+        &opts,
+        &arbornav::Executor::Perfect,
+        Some(&path),
+    )
+    .await
+    .unwrap();
+    let recorded = arbornav::record::read_episode(&path).unwrap();
+    let _ = std::fs::remove_file(&path);
+
+    // The raw text edited, its parsed JSON left alone: the two no longer agree.
+    let mut edited = recorded.clone();
+    let answer = edited.llm_calls[0].response.as_mut().unwrap();
+    answer.text = "{}".into();
+    let report = arbornav::replay::rerun(&edited, Pricing::embedded().unwrap())
+        .await
+        .unwrap();
+    assert!(!report.reproduced(), "an edited text went unnoticed");
+    let first = report.first_divergence().unwrap();
+    assert!(
+        first.starts_with("LLM call 1 (proposer)") && first.contains("disagree"),
+        "{first}"
+    );
+
+    // Text and JSON edited alike, so that a decision changes: the report names the first call that
+    // left the recorded path (not "the language model is unavailable").
+    let mut edited = recorded.clone();
+    let answer = edited.llm_calls[0].response.as_mut().unwrap();
+    answer.text = "{}".into();
+    answer.json = Some(serde_json::json!({}));
+    let report = arbornav::replay::rerun(&edited, Pricing::embedded().unwrap())
+        .await
+        .expect("a divergence is a report, not an error");
+    let first = report.first_divergence().unwrap();
+    assert!(
+        first.starts_with("LLM call 2 (") && first.contains("asks something else"),
+        "{first}"
+    );
+    assert_eq!(report.divergences.len(), 1, "{:?}", report.divergences);
+}

@@ -1,0 +1,238 @@
+//! The live view: `--live [ADDR]` serves a running episode over the Foxglove WebSocket protocol, so that
+//! Foxglove (Open connection → Foxglove WebSocket) shows the scene, the tree and the log as it happens.
+//!
+//! What is served is exactly what is recorded: the episode is recorded as usual (to the `--record` file, or to
+//! a temporary file), and each time the recorder completes a chunk (after the start, every language-model
+//! call, every primitive and the end) the new messages are read back and published on channels with the
+//! recording's topics, schemas and encodings. There is no second mapping from events to messages that could
+//! drift from the recording's. `--pace-ms` sleeps after each executed primitive so that a person can watch.
+//!
+//! Never panics: a server that cannot bind is an error before the episode starts; a read-back that fails is
+//! logged and the episode goes on.
+
+use anyhow::{Context as _, Result};
+use arbornav_planner::{EpisodeEvent, EventSink, TimedEvent};
+use arbornav_record::McapRecorder;
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The default address of `--live`.
+pub const DEFAULT_LIVE_ADDR: &str = "127.0.0.1:8765";
+
+/// Notes that some client subscribed to something.
+#[derive(Default)]
+struct Subscribed(AtomicBool);
+
+impl ServerListener for Subscribed {
+    fn on_subscribe(&self, _client: Client, _channel: ChannelView) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+}
+
+/// A Foxglove WebSocket server on its own runtime.
+pub struct LiveServer {
+    context: Arc<Context>,
+    handle: foxglove::WebSocketServerHandle,
+    subscribed: Arc<Subscribed>,
+    addr: String,
+}
+
+impl LiveServer {
+    /// Binds `addr` (`host:port`; port 0 picks one). Call outside async code: the server starts its own
+    /// runtime.
+    pub fn start(addr: &str) -> Result<Self> {
+        let (host, port) = addr
+            .rsplit_once(':')
+            .with_context(|| format!("--live address `{addr}` is not HOST:PORT"))?;
+        let port: u16 = port
+            .parse()
+            .with_context(|| format!("--live address `{addr}`: `{port}` is not a port number"))?;
+        let host = host
+            .trim_start_matches('[')
+            .trim_end_matches(']')
+            .to_string();
+        let context = Context::new();
+        let subscribed = Arc::new(Subscribed::default());
+        let handle = WebSocketServer::new()
+            .name("arbornav")
+            .bind(host.clone(), port)
+            .context(&context)
+            .listener(subscribed.clone())
+            .start_blocking()
+            .with_context(|| format!("cannot serve the live view on {addr}"))?;
+        let addr = format!("{host}:{}", handle.port());
+        Ok(Self {
+            context,
+            handle,
+            subscribed,
+            addr,
+        })
+    }
+
+    /// `ws://host:port`.
+    pub fn url(&self) -> String {
+        format!("ws://{}", self.addr)
+    }
+
+    /// Connected clients.
+    pub fn clients(&self) -> usize {
+        self.handle.client_count()
+    }
+
+    /// Stops serving.
+    pub fn stop(self) {
+        drop(self.handle.stop());
+    }
+}
+
+/// An [`EventSink`] that records an episode and publishes each completed part of the recording live.
+pub struct LiveSink {
+    recorder: McapRecorder,
+    path: PathBuf,
+    context: Arc<Context>,
+    subscribed: Arc<Subscribed>,
+    /// Channels by the recording's channel id.
+    channels: BTreeMap<u16, Arc<RawChannel>>,
+    /// Messages of the recording already published.
+    published: usize,
+    pace: Option<Duration>,
+    /// How long to wait at the start for a client to subscribe.
+    wait_for_client: Duration,
+    waited: bool,
+    /// The first read-back error (later ones are not repeated).
+    error: Option<String>,
+    _temp: Option<tempfile::TempDir>,
+}
+
+impl LiveSink {
+    /// Publishes `recorder`'s file (at `path`) on `server` as it grows. `temp` keeps a temporary folder
+    /// alive for as long as the sink.
+    pub fn new(
+        server: &LiveServer,
+        recorder: McapRecorder,
+        pace: Option<Duration>,
+        wait_for_client: Duration,
+        temp: Option<tempfile::TempDir>,
+    ) -> Self {
+        Self {
+            path: recorder.path().to_path_buf(),
+            recorder,
+            context: server.context.clone(),
+            subscribed: server.subscribed.clone(),
+            channels: BTreeMap::new(),
+            published: 0,
+            pace,
+            wait_for_client,
+            waited: false,
+            error: None,
+            _temp: temp,
+        }
+    }
+
+    /// A temporary recording file for a live view without `--record`.
+    pub fn temp_recording() -> Result<(tempfile::TempDir, PathBuf)> {
+        let dir = tempfile::Builder::new()
+            .prefix("arbornav-live-")
+            .tempdir()
+            .context("cannot create a temporary folder for the live view")?;
+        let path = dir.path().join("live.mcap");
+        Ok((dir, path))
+    }
+
+    /// The recorder, to finish it.
+    pub fn recorder_mut(&mut self) -> &mut McapRecorder {
+        &mut self.recorder
+    }
+
+    /// The first problem publishing, if any.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Reads the recording and publishes the messages not yet published.
+    fn publish_new(&mut self) {
+        if let Err(e) = self.try_publish_new() {
+            self.error.get_or_insert(e);
+        }
+    }
+
+    fn try_publish_new(&mut self) -> Result<(), String> {
+        let bytes =
+            std::fs::read(&self.path).map_err(|e| format!("{}: {e}", self.path.display()))?;
+        let stream = mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())?;
+        // The file is still being written: the stream ends with an error where the open part begins.
+        for (i, message) in stream.enumerate() {
+            let Ok(message) = message else { break };
+            if i < self.published {
+                continue;
+            }
+            self.published = i + 1;
+            let channel = match self.channels.get(&message.channel.id) {
+                Some(c) => c.clone(),
+                None => {
+                    let c = &message.channel;
+                    let mut builder = ChannelBuilder::new(c.topic.clone())
+                        .context(&self.context)
+                        .message_encoding(c.message_encoding.clone());
+                    if let Some(s) = &c.schema {
+                        builder = builder.schema(Schema::new(
+                            s.name.clone(),
+                            s.encoding.clone(),
+                            s.data.to_vec(),
+                        ));
+                    }
+                    let raw = builder.build_raw().map_err(|e| e.to_string())?;
+                    self.channels.insert(c.id, raw.clone());
+                    raw
+                }
+            };
+            channel.log_with_meta(
+                &message.data,
+                PartialMetadata {
+                    log_time: Some(message.log_time),
+                },
+            );
+        }
+        Ok(())
+    }
+
+    fn wait_for_subscriber(&mut self) {
+        if self.waited {
+            return;
+        }
+        self.waited = true;
+        let until = Instant::now() + self.wait_for_client;
+        while !self.subscribed.0.load(Ordering::SeqCst) && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl EventSink for LiveSink {
+    fn on_event(&mut self, event: &TimedEvent) {
+        self.recorder.on_event(event);
+        // The recorder completes a chunk after these (see McapRecorder): what they wrote can be read back.
+        let completes_chunk = matches!(
+            event.event,
+            EpisodeEvent::Started { .. }
+                | EpisodeEvent::LlmCall(_)
+                | EpisodeEvent::Executed { .. }
+                | EpisodeEvent::Motion { .. }
+                | EpisodeEvent::Finished(_)
+        );
+        if completes_chunk {
+            self.publish_new();
+        }
+        if matches!(event.event, EpisodeEvent::Started { .. }) {
+            self.wait_for_subscriber();
+        }
+        if let (EpisodeEvent::Executed { .. }, Some(p)) = (&event.event, self.pace) {
+            std::thread::sleep(p);
+        }
+    }
+}

@@ -1,0 +1,136 @@
+//! `arbornav run --live`: a WebSocket client speaking the Foxglove protocol (`foxglove.sdk.v1`) connects, subscribes to every
+//! advertised channel, and receives a `foxglove.SceneUpdate` on `/scene` and a primitive-tree message on
+//! `/tree` before the episode's summary arrives.
+
+use futures::{SinkExt, StreamExt};
+use std::collections::BTreeMap;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("no free port")
+        .port()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn live_view_serves_scene_and_tree_while_the_episode_runs() {
+    let port = free_port();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_arbornav"))
+        .args([
+            "run",
+            "--scenario",
+            "S4",
+            "--method",
+            "tree",
+            "--pace-ms",
+            "150",
+            "--live",
+        ])
+        .arg(format!("127.0.0.1:{port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let url = format!("ws://127.0.0.1:{port}");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut ws = loop {
+        let mut request = url.as_str().into_client_request().unwrap();
+        request
+            .headers_mut()
+            .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+        match tokio_tungstenite::connect_async(request).await {
+            Ok((ws, _)) => break ws,
+            Err(e) => {
+                assert!(Instant::now() < deadline, "cannot connect to {url}: {e}");
+                assert!(
+                    child.try_wait().unwrap().is_none(),
+                    "arbornav exited before serving"
+                );
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        }
+    };
+    // channel id -> (topic, schema name); subscription id -> channel id
+    let mut channels: BTreeMap<u64, (String, String)> = BTreeMap::new();
+    let mut subscriptions: BTreeMap<u32, u64> = BTreeMap::new();
+    let (mut scene, mut tree, mut summary_first) = (false, false, false);
+    while !(scene && tree) {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let msg = tokio::time::timeout(left, ws.next())
+            .await
+            .expect("timed out waiting for live messages")
+            .expect("the server closed the connection")
+            .unwrap();
+        match msg {
+            Message::Text(text) => {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if v["op"] == "advertise" {
+                    let mut subs = Vec::new();
+                    for c in v["channels"].as_array().unwrap() {
+                        let id = c["id"].as_u64().unwrap();
+                        channels.insert(
+                            id,
+                            (
+                                c["topic"].as_str().unwrap().to_string(),
+                                c["schemaName"].as_str().unwrap_or("").to_string(),
+                            ),
+                        );
+                        let sub = subscriptions.len() as u32 + 1;
+                        subscriptions.insert(sub, id);
+                        subs.push(serde_json::json!({"id": sub, "channelId": id}));
+                    }
+                    let req = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+                    ws.send(Message::Text(req.to_string().into()))
+                        .await
+                        .unwrap();
+                }
+            }
+            Message::Binary(bytes) => {
+                // opcode 1 = message data: u32 subscription id, u64 log time, payload.
+                if bytes.first() != Some(&1) || bytes.len() < 13 {
+                    continue;
+                }
+                let sub = u32::from_le_bytes(bytes[1..5].try_into().unwrap());
+                let Some((topic, schema)) = subscriptions.get(&sub).and_then(|c| channels.get(c))
+                else {
+                    continue;
+                };
+                match topic.as_str() {
+                    "/scene" if schema == "foxglove.SceneUpdate" => scene = true,
+                    "/tree" => {
+                        let payload: serde_json::Value =
+                            serde_json::from_slice(&bytes[13..]).unwrap();
+                        assert!(payload["nodes"].is_array(), "{payload}");
+                        tree = true;
+                    }
+                    "/summary" if !(scene && tree) => summary_first = true,
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+        assert!(
+            !summary_first,
+            "the episode ended before a scene and a tree arrived"
+        );
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the episode should still be running"
+    );
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        use std::io::Read as _;
+        e.read_to_string(&mut err).unwrap();
+    }
+    assert!(
+        status.code() == Some(0) || status.code() == Some(2),
+        "{status}: {err}"
+    );
+    assert!(err.contains("live view: ws://127.0.0.1:"), "{err}");
+}
