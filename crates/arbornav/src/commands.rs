@@ -1,7 +1,7 @@
 //! The subcommands other than the benchmark.
 
 use crate::{RunArgs, build_model, load_scenario, planner_options};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use arbornav::planner::{EpisodeEvent, EventSink, Method, TimedEvent};
 use arbornav::record::{McapRecorder, timeline_line};
 use arbornav::sim::Scenario;
@@ -33,9 +33,14 @@ pub fn scenario_check(files: &[PathBuf]) -> Result<ExitCode> {
     }
 }
 
-/// `arbornav scenario show FILE|NAME`
-pub fn scenario_show(which: &str) -> Result<ExitCode> {
+/// `arbornav scenario show FILE|NAME [--svg OUT]`
+pub fn scenario_show(which: &str, svg: Option<&Path>) -> Result<ExitCode> {
     let scenario = load_scenario(which)?;
+    if let Some(out) = svg {
+        std::fs::write(out, arbornav::report::scenario_svg(&scenario))
+            .with_context(|| format!("cannot write {}", out.display()))?;
+        eprintln!("map of {} written to {}", scenario.name, out.display());
+    }
     println!("{}", scenario.describe());
     let result = arbornav::sim::reference_plan(&scenario);
     match result.plans.first() {
@@ -62,10 +67,11 @@ pub fn scenario_show(which: &str) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Prints each event as it comes, and forwards it to an optional recorder.
+/// Prints each event as it comes, and forwards it to an optional recorder (or live view, which records).
 struct PrintSink {
     json: bool,
     recorder: Option<McapRecorder>,
+    live: Option<arbornav::live::LiveSink>,
 }
 
 impl EventSink for PrintSink {
@@ -81,6 +87,9 @@ impl EventSink for PrintSink {
         if let Some(r) = &mut self.recorder {
             r.on_event(event);
         }
+        if let Some(l) = &mut self.live {
+            l.on_event(event);
+        }
     }
 }
 
@@ -92,16 +101,46 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     let model = build_model(&args.model)?;
     let executor = arbornav::Executor::load(args.executor)?;
     let planner = opts.planner(method, args.seed, model.clone())?;
-    let recorder = match &args.record {
-        Some(path) => Some(McapRecorder::create(
-            path,
-            &arbornav::recording_meta(&scenario, &planner, &model.info(), executor.kind()),
-        )?),
+    let meta = arbornav::recording_meta(&scenario, &planner, &model.info(), executor.kind());
+    // The live view serves what is recorded: to the --record file, or to a temporary one.
+    let server = match &args.live {
+        Some(addr) => {
+            let server = arbornav::live::LiveServer::start(addr)?;
+            eprintln!(
+                "live view: {} (Foxglove: Open connection → Foxglove WebSocket); waiting up to {} s for a client",
+                server.url(),
+                args.live_wait_s
+            );
+            Some(server)
+        }
         None => None,
+    };
+    let (recorder, live) = match (&args.record, &server) {
+        (Some(path), None) => (Some(McapRecorder::create(path, &meta)?), None),
+        (None, None) => (None, None),
+        (path, Some(server)) => {
+            let (temp, path) = match path {
+                Some(p) => (None, p.clone()),
+                None => {
+                    let (dir, p) = arbornav::live::LiveSink::temp_recording()?;
+                    (Some(dir), p)
+                }
+            };
+            let recorder = McapRecorder::create(&path, &meta)?;
+            let live = arbornav::live::LiveSink::new(
+                server,
+                recorder,
+                Some(std::time::Duration::from_millis(args.pace_ms)),
+                std::time::Duration::from_secs(args.live_wait_s),
+                temp,
+            );
+            (None, Some(live))
+        }
     };
     let mut sink = PrintSink {
         json: args.json,
         recorder,
+        live,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -121,6 +160,29 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             stats.bytes,
             r.path().display()
         );
+    }
+    if let Some(mut live) = sink.live.take() {
+        let stats = live
+            .recorder_mut()
+            .finish()
+            .context("closing the recording")?;
+        if args.record.is_some() {
+            eprintln!(
+                "recorded {} messages ({} bytes) to {}",
+                stats.messages.values().sum::<u64>(),
+                stats.bytes,
+                stats.path.display()
+            );
+        }
+        if let Some(e) = live.error() {
+            eprintln!("warning: the live view missed messages: {e}");
+        }
+        // A moment for clients to receive the last messages before the server goes.
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        drop(live);
+    }
+    if let Some(server) = server {
+        server.stop();
     }
     let Some(result) = result else {
         eprintln!("interrupted");
@@ -151,4 +213,42 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
 /// `arbornav replay FILE [--rerun]` (see [`arbornav::replay::command`] for the exit statuses).
 pub fn replay(file: &Path, rerun: bool) -> Result<ExitCode> {
     arbornav::replay::command(file, rerun)
+}
+
+/// One line about a written report.
+pub fn report_line(r: &arbornav::report::ReportStats) -> String {
+    format!(
+        "report: {} ({:.2} MB, {} episode(s), {} with recordings, built in {:.2} s){}",
+        r.path.display(),
+        r.bytes as f64 / 1e6,
+        r.episodes,
+        r.recorded,
+        r.elapsed.as_secs_f64(),
+        if r.notes.is_empty() {
+            String::new()
+        } else {
+            format!("; {} note(s) on the page", r.notes.len())
+        }
+    )
+}
+
+/// `arbornav report DIR [--figures OUT [--episode STEM]]`
+pub fn report(dir: &Path, figures: Option<&Path>, episode: Option<&str>) -> Result<ExitCode> {
+    let r = arbornav::report::write_report(dir)?;
+    println!("{}", report_line(&r));
+    for n in &r.notes {
+        eprintln!("note: {n}");
+    }
+    if let Some(out) = figures {
+        let (stem, recording) = arbornav::report::figure_episode(dir, episode)?;
+        let (map, tree) = arbornav::report::episode_figures(&recording)?;
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        for (kind, svg) in [("map", map), ("tree", tree)] {
+            let path = out.join(format!("{stem}-{kind}.svg"));
+            std::fs::write(&path, svg)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            println!("{kind}: {}", path.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
