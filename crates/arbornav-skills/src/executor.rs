@@ -1259,27 +1259,31 @@ mod tests {
         assert_eq!(m.movable, Movability::Movable);
     }
 
-    /// Turning on a box to face the next, higher top can half-lift the body onto its edge; the climb's
-    /// start level was read after the turn, so sliding back was reported as a fall.
+    /// Turning on a box to face the next top can half-lift the body onto the edge of a higher box beside
+    /// it; the climb's start level was read after the turn, so sliding back to the box it stood on was
+    /// reported as "fell from 0.40 m to 0.20 m".
     #[test]
     fn a_turn_before_a_climb_does_not_raise_the_level_it_starts_from() {
         let tops = format!(
-            "{}{}",
-            object("low", "box", [1.0, 1.0, 0.2], [4.0, 3.0]),
-            object("high", "box", [0.8, 0.8, 0.4], [4.9, 3.0]),
+            "{}{}{}",
+            object("low", "box", [1.2, 1.2, 0.2], [4.0, 3.0]),
+            object("high", "box", [1.0, 0.6, 0.4], [4.0, 3.9]),
+            object("step", "box", [0.6, 0.6, 0.35], [4.9, 3.0]),
         );
-        let mut env = PhysicsEnv::new(&scene(&tops), 0, PolicySet::builtin().expect("policies"));
-        // See the higher top first, then stand on the low box facing away from it.
-        place_robot(&mut env, 4.18, 3.0, 0.21, 0.0);
-        env.observe();
-        place_robot(&mut env, 4.18, 3.0, 0.21, std::f64::consts::PI);
-        assert_eq!(
-            env.world.robot().standing_on.as_ref().map(|o| o.as_str()),
-            Some("low")
-        );
-        env.observe();
-        let out = env.execute(&Primitive::climb_onto("high"));
-        assert_ne!(out.failure, Some(FailureReason::Fell), "{out:?}");
+        for (x, yaw) in [(4.1, 1.9), (3.9, 2.6)] {
+            let mut env =
+                PhysicsEnv::new(&scene(&tops), 0, PolicySet::builtin().expect("policies"));
+            // See the tops, then stand on the low box near the high one, facing away from the step.
+            place_robot(&mut env, x, 3.0, 0.21, 0.0);
+            env.observe();
+            place_robot(&mut env, x, 3.4, 0.21, yaw);
+            assert_eq!(
+                env.world.robot().standing_on.as_ref().map(|o| o.as_str()),
+                Some("low")
+            );
+            let out = env.execute(&Primitive::climb_onto("step"));
+            assert_ne!(out.failure, Some(FailureReason::Fell), "{x} {yaw}: {out:?}");
+        }
     }
 
     /// A 0.6 × 1.4 m box pushed along its length stopped 0.2-0.5 m short (the push policy was trained on
