@@ -26,8 +26,8 @@
 //! ```
 
 pub mod bench;
-pub mod live;
 mod episode;
+pub mod live;
 mod paper;
 mod progress;
 pub mod replay;
