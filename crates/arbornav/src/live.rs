@@ -236,3 +236,82 @@ impl EventSink for LiveSink {
         }
     }
 }
+
+/// `bench --live`: a [`crate::Progress`] that, as each episode finishes, replays its recording to the live
+/// view (events in order through a [`LiveSink`], so that the messages are the recording's own), pausing
+/// `pace` after each primitive. The benchmark's own progress output goes on as before.
+pub struct LiveReplay {
+    inner: Arc<dyn crate::Progress>,
+    server: LiveServer,
+    out_dir: PathBuf,
+    pace: Option<Duration>,
+    wait_for_client: Duration,
+    first: AtomicBool,
+}
+
+impl LiveReplay {
+    pub fn new(
+        inner: Arc<dyn crate::Progress>,
+        server: LiveServer,
+        out_dir: PathBuf,
+        pace: Option<Duration>,
+        wait_for_client: Duration,
+    ) -> Self {
+        Self {
+            inner,
+            server,
+            out_dir,
+            pace,
+            wait_for_client,
+            first: AtomicBool::new(true),
+        }
+    }
+
+    fn replay(&self, rel: &str) -> Result<()> {
+        let recorded = arbornav_record::read_episode(self.out_dir.join(rel))?;
+        let (temp, path) = LiveSink::temp_recording()?;
+        let recorder = McapRecorder::create(&path, &recorded.meta)?;
+        let wait = if self.first.swap(false, Ordering::SeqCst) {
+            self.wait_for_client
+        } else {
+            Duration::ZERO
+        };
+        let mut sink = LiveSink::new(&self.server, recorder, self.pace, wait, Some(temp));
+        for event in &recorded.events {
+            sink.on_event(event);
+        }
+        sink.recorder_mut().finish()?;
+        if let Some(e) = sink.error() {
+            anyhow::bail!("{e}");
+        }
+        Ok(())
+    }
+}
+
+impl crate::Progress for LiveReplay {
+    fn start(&self, total: u64, already_done: u64) {
+        self.inner.start(total, already_done);
+        self.inner.message(&format!(
+            "live view: {} (Foxglove: Open connection → Foxglove WebSocket); each episode is replayed there as it finishes",
+            self.server.url()
+        ));
+    }
+
+    fn episode_done(&self, line: &crate::results::EpisodeLine, totals: &crate::Totals) {
+        self.inner.episode_done(line, totals);
+        if let Some(rel) = &line.mcap
+            && let Err(e) = self.replay(rel)
+        {
+            self.inner
+                .message(&format!("live view: {} not shown: {e:#}", line.key.stem()));
+        }
+    }
+
+    fn message(&self, text: &str) {
+        self.inner.message(text);
+    }
+
+    fn finish(&self) {
+        self.inner.finish();
+    }
+}

@@ -135,6 +135,10 @@ struct BenchArgs {
     /// Do not write OUT/report.html at the end.
     #[arg(long)]
     no_report: bool,
+    /// Serve the run over the Foxglove WebSocket protocol at ADDR: each episode's recording is replayed
+    /// there as it finishes, pausing --pace-ms (default 300) after each primitive. Implies --record.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = arbornav::live::DEFAULT_LIVE_ADDR)]
+    live: Option<String>,
     /// Minimum wall time per episode in milliseconds (to watch a run live).
     #[arg(long)]
     pace_ms: Option<u64>,
@@ -323,7 +327,7 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
         cost_cap_usd: args.cost_cap_usd,
         resume: args.resume,
         out_dir: args.out.clone(),
-        record: args.record,
+        record: args.record || args.live.is_some(),
         pace: args.pace_ms.map(Duration::from_millis),
         planner,
         executor,
@@ -335,7 +339,18 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
         .context("cannot start the async runtime")?;
     let interrupt = install_interrupt(&rt);
     let started = Instant::now();
-    let progress: Arc<dyn arbornav::Progress> = Arc::from(progress_for_stdout(args.quiet));
+    let mut progress: Arc<dyn arbornav::Progress> = Arc::from(progress_for_stdout(args.quiet));
+    if let Some(addr) = &args.live {
+        // Started outside async code: the server runs on its own runtime.
+        let server = arbornav::live::LiveServer::start(addr)?;
+        progress = Arc::new(arbornav::live::LiveReplay::new(
+            progress,
+            server,
+            cfg.out_dir.clone(),
+            Some(Duration::from_millis(args.pace_ms.unwrap_or(300))),
+            Duration::from_secs(10),
+        ));
+    }
     let outcome = rt.block_on(arbornav::run_benchmark(&cfg, model, progress, interrupt))?;
     let wall = started.elapsed();
 

@@ -18,9 +18,8 @@ fn free_port() -> u16 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn live_view_serves_scene_and_tree_while_the_episode_runs() {
-    let port = free_port();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_arbornav"))
-        .args([
+    watch(
+        &[
             "run",
             "--scenario",
             "S4",
@@ -28,8 +27,44 @@ async fn live_view_serves_scene_and_tree_while_the_episode_runs() {
             "tree",
             "--pace-ms",
             "150",
-            "--live",
-        ])
+        ],
+        None,
+    )
+    .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bench_live_replays_each_finished_episode() {
+    let out = tempfile::tempdir().unwrap();
+    let out_arg = out.path().join("r").display().to_string();
+    let args = [
+        "bench",
+        "--runs",
+        "1",
+        "--scenarios",
+        "S2",
+        "--methods",
+        "tree",
+        "--quiet",
+        "--pace-ms",
+        "100",
+        "--out",
+    ];
+    watch(&args, Some(&out_arg)).await;
+    assert!(
+        out.path().join("r/mcap/S2-tree-00.mcap").is_file(),
+        "--live implies --record"
+    );
+}
+
+/// Runs arbornav with `args` (then `last`, then `--live 127.0.0.1:PORT`) and watches the live view.
+#[allow(clippy::unwrap_used)]
+async fn watch(args: &[&str], last: Option<&str>) {
+    let port = free_port();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_arbornav"))
+        .args(args)
+        .args(last)
+        .arg("--live")
         .arg(format!("127.0.0.1:{port}"))
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -132,5 +167,8 @@ async fn live_view_serves_scene_and_tree_while_the_episode_runs() {
         status.code() == Some(0) || status.code() == Some(2),
         "{status}: {err}"
     );
-    assert!(err.contains("live view: ws://127.0.0.1:"), "{err}");
+    assert!(
+        err.contains("live view: ws://127.0.0.1:") || args[0] == "bench",
+        "{err}"
+    );
 }
