@@ -260,13 +260,7 @@ pub fn render_chart(c: &Chart) -> String {
     for i in 0..=4 {
         let v = y_top * f64::from(i) / 4.0;
         let yy = y(v);
-        let label = if c.percent {
-            format!("{:.0}%", v * 100.0)
-        } else if y_top >= 10.0 {
-            format!("{v:.0}")
-        } else {
-            format!("{v:.2}")
-        };
+        let label = tick_label(v, y_top, c.percent);
         let _ = write!(
             axis,
             "<path d=\"M{} {}H{}\" stroke=\"#000\" stroke-opacity=\".1\"/><text x=\"{}\" y=\"{}\" text-anchor=\"end\" font-size=\"9\">{}</text>",
@@ -295,9 +289,30 @@ pub fn render_chart(c: &Chart) -> String {
     s
 }
 
+/// A tick's label: whole numbers without decimals, others with as many as the axis needs (2.5, not "2").
+fn tick_label(v: f64, y_top: f64, percent: bool) -> String {
+    if percent {
+        format!("{:.0}%", v * 100.0)
+    } else if (v - v.round()).abs() < 1e-9 {
+        format!("{v:.0}")
+    } else if y_top >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_keep_their_decimals() {
+        assert_eq!(tick_label(2.5, 10.0, false), "2.5");
+        assert_eq!(tick_label(5.0, 10.0, false), "5");
+        assert_eq!(tick_label(0.25, 1.0, false), "0.25");
+        assert_eq!(tick_label(0.75, 1.0, true), "75%");
+    }
 
     #[test]
     fn nice_tops() {
