@@ -123,7 +123,7 @@ fn main() {
                 Vec2::new(-1.0, 0.0),
                 Vec2::new(0.0, -1.0),
             ][axis];
-            let size = if axis % 2 == 0 {
+            let size = if axis.is_multiple_of(2) {
                 (along, across)
             } else {
                 (across, along)
