@@ -157,7 +157,9 @@ fn the_official_python_reader_reads_a_truncated_file() {
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     let ours = arbornav_record::read_episode(&cut).unwrap();
-    assert!(ours.truncated);
+    // Two thirds of the file may end inside the data (truncated) or inside the summary after it (every
+    // message there, the index cut): either way not complete.
+    assert_ne!(ours.integrity, arbornav_record::Integrity::Complete);
     let theirs: std::collections::BTreeMap<String, u64> =
         serde_json::from_value(report["topics"].clone()).unwrap();
     assert_eq!(theirs, ours.message_counts);
