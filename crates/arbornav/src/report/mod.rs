@@ -123,32 +123,27 @@ pub(crate) fn build_report(dir: &Path) -> Result<BuiltReport> {
     })
 }
 
-/// Reads the recordings named by the lines, on every core, in line order.
-fn read_recordings(
-    dir: &Path,
-    lines: &[EpisodeLine],
-) -> Vec<Option<Result<RecordedEpisode, String>>> {
+/// `f` of every item (`None` where it gives `None`), on up to 8 cores, in item order: the report reads
+/// and renders episodes independently, and the output must not depend on which thread finished first.
+pub(crate) fn map_in_order<T: Sync, R: Send>(
+    items: &[T],
+    f: impl Fn(&T) -> Option<R> + Sync,
+) -> Vec<Option<R>> {
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
         .clamp(1, 8);
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut slots: Vec<Option<Result<RecordedEpisode, String>>> = Vec::new();
-    slots.resize_with(lines.len(), || None);
+    let mut slots: Vec<Option<R>> = Vec::new();
+    slots.resize_with(items.len(), || None);
     let slots = std::sync::Mutex::new(slots);
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(line) = lines.get(i) else { break };
-                    let Some(rel) = &line.mcap else { continue };
-                    let path = dir.join(rel);
-                    let result = if path.is_file() {
-                        read_episode(&path).map_err(|e| e.to_string())
-                    } else {
-                        Err(format!("{} is missing", path.display()))
-                    };
+                    let Some(item) = items.get(i) else { break };
+                    let Some(result) = f(item) else { continue };
                     if let Ok(mut s) = slots.lock()
                         && let Some(slot) = s.get_mut(i)
                     {
@@ -159,6 +154,22 @@ fn read_recordings(
         }
     });
     slots.into_inner().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Reads the recordings named by the lines, on every core, in line order.
+fn read_recordings(
+    dir: &Path,
+    lines: &[EpisodeLine],
+) -> Vec<Option<Result<RecordedEpisode, String>>> {
+    map_in_order(lines, |line| {
+        let rel = line.mcap.as_ref()?;
+        let path = dir.join(rel);
+        Some(if path.is_file() {
+            read_episode(&path).map_err(|e| e.to_string())
+        } else {
+            Err(format!("{} is missing", path.display()))
+        })
+    })
 }
 
 /// What the page knows about each scenario: its definition (from a recording's attachment, else the

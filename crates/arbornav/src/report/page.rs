@@ -578,38 +578,16 @@ fn compress_details(
     episodes: &[EpisodeView],
     scenarios: &BTreeMap<String, ScenarioInfo>,
 ) -> Result<Vec<Option<String>>> {
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .clamp(1, 8);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut slots: Vec<Option<Result<String, String>>> = Vec::new();
-    slots.resize_with(episodes.len(), || None);
-    let slots = std::sync::Mutex::new(slots);
-    std::thread::scope(|scope| {
-        for _ in 0..threads {
-            scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(e) = episodes.get(i) else { break };
-                    let Some(Ok(rec)) = &e.recording else {
-                        continue;
-                    };
-                    let scenario = scenarios
-                        .get(&e.line.key.scenario)
-                        .and_then(|s| s.scenario.as_ref());
-                    let html = episode_detail(&e.line.key.stem(), rec, scenario);
-                    let z = gzip_base64(html.as_bytes()).map_err(|e| e.to_string());
-                    if let Ok(mut s) = slots.lock()
-                        && let Some(slot) = s.get_mut(i)
-                    {
-                        *slot = Some(z);
-                    }
-                }
-            });
-        }
+    let slots = super::map_in_order(episodes, |e| {
+        let Some(Ok(rec)) = &e.recording else {
+            return None;
+        };
+        let scenario = scenarios
+            .get(&e.line.key.scenario)
+            .and_then(|s| s.scenario.as_ref());
+        let html = episode_detail(&e.line.key.stem(), rec, scenario);
+        Some(gzip_base64(html.as_bytes()).map_err(|e| e.to_string()))
     });
-    let slots = slots.into_inner().unwrap_or_else(|p| p.into_inner());
     slots
         .into_iter()
         .map(|s| s.transpose().map_err(anyhow::Error::msg))
