@@ -55,6 +55,10 @@ pub struct PerceivedObject {
     pub position_m: Vec3,
     /// One standard deviation of the size estimate at the distance of the last sighting, metres.
     pub size_sigma_m: f64,
+    /// One standard deviation of the footprint-centre estimate (x and y each) at the distance of the last
+    /// sighting, metres (0 in recordings made before it was recorded).
+    #[serde(default)]
+    pub position_sigma_m: f64,
     pub movable: Movability,
     /// Whether the object is in view in the observation that carries it.
     pub visible: bool,

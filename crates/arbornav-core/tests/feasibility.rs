@@ -571,6 +571,7 @@ fn beliefs_assume_untried_boxes_movable() {
         size_m: Vec3::new(0.6, 0.6, 0.18),
         position_m: Vec3::new(3.0, 2.0, 0.0),
         size_sigma_m: 0.01,
+        position_sigma_m: 0.0,
         movable,
         visible: true,
         last_seen_step: 0,

@@ -43,6 +43,8 @@
 //! ```
 //!
 //! ## Features
+//! - `manual` (default): [`ManualModel`], a backend whose answers are written into files by a person or any
+//!   program (tokio timers, no network).
 //! - `http` (default): the OpenAI-compatible backend (reqwest, tokio). Without it the crate has no network
 //!   code and still offers the trait, validation, tokens, pricing, the ledger and replay.
 
@@ -61,12 +63,17 @@ pub use cassette::{
 pub use error::LlmError;
 pub use ledger::{CostLedger, LedgerEntry, LedgerTotals};
 pub use model::{
-    BackendInfo, ChatModel, ChatRequest, ChatResponse, JsonSchema, Message, Role, Usage,
+    BackendInfo, ChatModel, ChatRequest, ChatResponse, JsonSchema, MAX_SEED, Message, Role, Usage,
     UsageSource,
 };
 pub use pricing::{DEFAULT_PRICING_MODEL, DEFAULT_PRICING_TOML, ModelPrice, Pricing};
 pub use schema::{extract_json, validate as validate_json};
 pub use tokens::{count_chat_tokens, count_tokens, tokenizer_name};
+
+#[cfg(feature = "manual")]
+mod manual;
+#[cfg(feature = "manual")]
+pub use manual::{MANUAL_MODEL_ID, ManualModel, prompt_markdown};
 
 #[cfg(feature = "http")]
 mod http;

@@ -51,6 +51,10 @@ pub struct JsonSchema {
     pub schema: serde_json::Value,
 }
 
+/// The largest request seed: `i64::MAX`, what servers that validate `seed` as a signed 64-bit integer
+/// accept.
+pub const MAX_SEED: u64 = i64::MAX as u64;
+
 /// A chat-completion request.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChatRequest {
@@ -58,12 +62,18 @@ pub struct ChatRequest {
     /// If set, the answer must be JSON satisfying this schema.
     pub schema: Option<JsonSchema>,
     pub temperature: Option<f32>,
+    /// Sampling seed. Servers validate it as a signed 64-bit integer (vLLM answers HTTP 400 above
+    /// 2^63 − 1), so [`ChatRequest::with_seed`] keeps it in 0..=[`MAX_SEED`].
     pub seed: Option<u64>,
     pub max_tokens: Option<u32>,
     /// A label for accounting ("proposer", "advisor", ...). Not sent to the server and not part of the
     /// request's identity for replay.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
+    /// Which prompts the request was written with (the planner's `v1`, `v2`), so that a cassette entry
+    /// or a recording says what its answer answered. Not sent, not part of the request's identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prompt_version: Option<String>,
 }
 
 impl ChatRequest {
@@ -75,6 +85,7 @@ impl ChatRequest {
             seed: None,
             max_tokens: None,
             label: None,
+            prompt_version: None,
         }
     }
     pub fn with_schema(mut self, name: impl Into<String>, schema: serde_json::Value) -> Self {
@@ -88,12 +99,17 @@ impl ChatRequest {
         self.temperature = Some(t);
         self
     }
+    /// Sets the seed, masked to its low 63 bits so that every server accepts it (see [`MAX_SEED`]).
     pub fn with_seed(mut self, seed: u64) -> Self {
-        self.seed = Some(seed);
+        self.seed = Some(seed & MAX_SEED);
         self
     }
     pub fn with_max_tokens(mut self, n: u32) -> Self {
         self.max_tokens = Some(n);
+        self
+    }
+    pub fn with_prompt_version(mut self, version: impl Into<String>) -> Self {
+        self.prompt_version = Some(version.into());
         self
     }
     pub fn with_label(mut self, label: impl Into<String>) -> Self {

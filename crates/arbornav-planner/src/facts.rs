@@ -6,7 +6,7 @@
 
 use arbornav_core::{
     FailureReason, Movability, NodeId, ObjectId, ObjectKind, Observation, PerceivedObject,
-    Primitive, Rect, RobotSpec, RobotState, TaskSpec, Vec2, Vec3,
+    Primitive, Rect, RobotSpec, RobotState, SceneModel, Side, Target, TaskSpec, Vec2, Vec3,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -74,6 +74,22 @@ pub struct RobotFacts {
     pub walk_m_s: f64,
     #[serde(serialize_with = "compact")]
     pub push_m_s: f64,
+    /// Heading, degrees counter-clockwise from east (+x).
+    #[serde(default, serialize_with = "compact")]
+    pub heading_deg: f64,
+    /// Objects are seen within this distance of the robot, metres...
+    #[serde(default, serialize_with = "compact")]
+    pub sensing_range_m: f64,
+    /// ...and within this horizontal field of view centred on the heading, degrees.
+    #[serde(default, serialize_with = "compact")]
+    pub fov_deg: f64,
+    /// The narrowest gap the robot walks through, metres (twice its clearance radius).
+    #[serde(default, serialize_with = "compact")]
+    pub passes_gap_m: f64,
+    /// Objects it could climb onto from where it stands now, without walking first (computed from the
+    /// estimates).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub climbable_now: Vec<ObjectId>,
 }
 
 /// One perceived object.
@@ -99,7 +115,49 @@ pub struct ObjectFacts {
     /// One standard deviation of the size estimate, metres (omitted when below 1 cm).
     #[serde(default, skip_serializing_if = "is_small", serialize_with = "compact")]
     pub sigma_m: f64,
+    /// One standard deviation of the position estimate (x and y each), metres (omitted below 1 cm).
+    #[serde(default, skip_serializing_if = "is_small", serialize_with = "compact")]
+    pub sigma_xy_m: f64,
+    /// Geometry computed from the estimates (prompts v2), so that a model need not do the arithmetic.
+    #[serde(default, flatten, skip_serializing_if = "Option::is_none")]
+    pub derived: Option<DerivedFacts>,
 }
+
+/// What the planner computes for one object from the estimates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DerivedFacts {
+    /// Footprint edges: west x, east x, south y, north y, metres.
+    #[serde(serialize_with = "compact_arr")]
+    pub edges_m: [f64; 4],
+    /// Height of the top above the ground, metres.
+    #[serde(serialize_with = "compact")]
+    pub top_m: f64,
+    /// Distance from the robot's centre to the footprint, metres (0 when standing on it).
+    #[serde(serialize_with = "compact")]
+    pub dist_m: f64,
+    /// How far the top is above the robot's level, metres (negative: below).
+    #[serde(serialize_with = "compact")]
+    pub rise_m: f64,
+    /// How far the goal's top is above this object's top, metres (boxes only, once the goal is seen).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_rise_m: Option<f64>,
+    /// The sides the robot can walk to now (`walk_to beside`) without pushing anything.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub walk_sides: Vec<Side>,
+}
+
+/// A narrow free gap between two objects' footprints.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GapFact {
+    pub between: [ObjectId; 2],
+    /// The axis the gap is measured along ("x": the objects are side by side east-west).
+    pub along: String,
+    #[serde(serialize_with = "compact")]
+    pub gap_m: f64,
+}
+
+/// Gaps wider than this are not listed, metres.
+const MAX_LISTED_GAP_M: f64 = 1.2;
 
 fn is_small(v: &f64) -> bool {
     *v < 0.005
@@ -116,6 +174,23 @@ pub struct SceneFacts {
     pub robot: RobotFacts,
     /// Every object seen so far, sorted by id.
     pub objects: Vec<ObjectFacts>,
+    /// The estimated height of the goal's top, metres (prompts v2; absent while the goal is unseen).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_top_m: Option<f64>,
+    /// Whether the goal has been seen (prompts v2 says so explicitly when it has not).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub goal_seen: bool,
+    /// Free gaps narrower than 1.2 m between neighbouring footprints (prompts v2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gaps: Vec<GapFact>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl SceneFacts {
@@ -139,6 +214,11 @@ impl SceneFacts {
                 reach_m: cm(r.reach_m),
                 walk_m_s: cm(r.walk_speed_m_s),
                 push_m_s: cm(r.push_speed_m_s),
+                heading_deg: 0.0,
+                sensing_range_m: 0.0,
+                fov_deg: 0.0,
+                passes_gap_m: 0.0,
+                climbable_now: Vec::new(),
             },
             objects: {
                 let mut objects: Vec<ObjectFacts> = obs
@@ -162,12 +242,98 @@ impl SceneFacts {
                             }
                         }),
                         sigma_m: cm(o.size_sigma_m),
+                        sigma_xy_m: 0.0,
+                        derived: None,
                     })
                     .collect();
                 objects.sort_by(|a, b| a.id.cmp(&b.id));
                 objects
             },
+            goal_top_m: None,
+            goal_seen: true,
+            gaps: Vec::new(),
         }
+    }
+
+    /// The facts of prompts version 2: [`SceneFacts::new`] plus what the planner computes from the
+    /// estimates (edges, tops, rises, distances, reachable sides, narrow gaps, what can be climbed now),
+    /// the robot's heading and sensing, position uncertainty, and the goal's estimated top.
+    pub fn new_v2(
+        task: &TaskSpec,
+        obs: &Observation,
+        learned: &BTreeMap<ObjectId, Movability>,
+    ) -> Self {
+        let mut facts = Self::new(task, obs, learned);
+        let r = &task.robot;
+        facts.robot.heading_deg = cm(obs.robot.yaw_rad.to_degrees()).round();
+        facts.robot.sensing_range_m = cm(r.sensing_range_m);
+        facts.robot.fov_deg = cm(r.fov_deg);
+        facts.robot.passes_gap_m = cm(2.0 * r.clearance_radius_m());
+        for o in &mut facts.objects {
+            if let Some(p) = obs.objects.iter().find(|p| p.id == o.id) {
+                o.sigma_xy_m = cm(p.position_sigma_m);
+            }
+        }
+        // The geometry is computed on the very numbers the prompt shows (rounded), so that a model that
+        // checks it by hand agrees.
+        let belief = SceneModel::from_observation(
+            &facts.to_task(task.max_primitives),
+            &facts.to_observation(),
+        );
+        let level = belief.robot.position_m.z;
+        let here = belief.robot.position_m.xy();
+        let goal_top = belief.object(&facts.goal).map(|g| g.top_m());
+        facts.goal_seen = goal_top.is_some();
+        facts.goal_top_m = goal_top.map(cm);
+        for o in &mut facts.objects {
+            let Some(m) = belief.object(&o.id) else {
+                continue;
+            };
+            let f = &m.footprint;
+            let on_it = belief.robot.standing_on.as_ref() == Some(&o.id);
+            let walk_sides = if belief.robot.standing_on.is_none() && o.kind != ObjectKind::Wall {
+                Side::ALL
+                    .into_iter()
+                    .filter(|side| {
+                        belief
+                            .check(&Primitive::WalkTo {
+                                target: Target::Beside {
+                                    object: o.id.clone(),
+                                    side: *side,
+                                },
+                            })
+                            .is_ok()
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            o.derived = Some(DerivedFacts {
+                edges_m: [cm(f.min.x), cm(f.max.x), cm(f.min.y), cm(f.max.y)],
+                top_m: cm(m.top_m()),
+                dist_m: if on_it {
+                    0.0
+                } else {
+                    cm(f.distance_to_point(here))
+                },
+                rise_m: cm(m.top_m() - level),
+                goal_rise_m: match (o.kind, goal_top) {
+                    (ObjectKind::Box, Some(g)) => Some(cm(g - m.top_m())),
+                    _ => None,
+                },
+                walk_sides,
+            });
+            if belief
+                .check(&Primitive::ClimbOnto {
+                    object: o.id.clone(),
+                })
+                .is_ok()
+            {
+                facts.robot.climbable_now.push(o.id.clone());
+            }
+        }
+        facts.gaps = gaps(&belief.objects);
+        facts
     }
 
     pub fn object(&self, id: &ObjectId) -> Option<&ObjectFacts> {
@@ -243,6 +409,7 @@ impl SceneFacts {
                     size_m: Vec3::new(o.size_m[0], o.size_m[1], o.size_m[2]),
                     position_m: Vec3::new(o.at_m[0], o.at_m[1], o.z_m),
                     size_sigma_m: o.sigma_m,
+                    position_sigma_m: o.sigma_xy_m,
                     movable: o.movable.unwrap_or(if o.kind == ObjectKind::Box {
                         Movability::Unknown
                     } else {
@@ -256,6 +423,34 @@ impl SceneFacts {
             revised_objects: Vec::new(),
         }
     }
+}
+
+/// Free gaps narrower than [`MAX_LISTED_GAP_M`] between footprints that face each other (their extents
+/// overlap across the gap), sorted by the objects' ids.
+fn gaps(objects: &[arbornav_core::ModelObject]) -> Vec<GapFact> {
+    let mut out = Vec::new();
+    for (i, a) in objects.iter().enumerate() {
+        for b in &objects[i + 1..] {
+            let (fa, fb) = (&a.footprint, &b.footprint);
+            let overlap_y = fa.min.y.max(fb.min.y) < fa.max.y.min(fb.max.y);
+            let overlap_x = fa.min.x.max(fb.min.x) < fa.max.x.min(fb.max.x);
+            let gap = |lo_a: f64, hi_a: f64, lo_b: f64, hi_b: f64| (lo_b - hi_a).max(lo_a - hi_b);
+            let candidates = [
+                (overlap_y, "x", gap(fa.min.x, fa.max.x, fb.min.x, fb.max.x)),
+                (overlap_x, "y", gap(fa.min.y, fa.max.y, fb.min.y, fb.max.y)),
+            ];
+            for (faces, along, g) in candidates {
+                if faces && g >= 0.0 && g < MAX_LISTED_GAP_M {
+                    out.push(GapFact {
+                        between: [a.id.clone(), b.id.clone()],
+                        along: along.to_owned(),
+                        gap_m: cm(g),
+                    });
+                }
+            }
+        }
+    }
+    out
 }
 
 /// A primitive that failed, and why.
@@ -294,6 +489,9 @@ pub struct ProposerFacts {
     /// The advisor's suggestion, when this is a replan it asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub suggestion: Option<String>,
+    /// Prompts v2: why the previous proposal's answers were refused.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rejected: Vec<String>,
 }
 
 /// The evaluator's facts.
@@ -307,6 +505,9 @@ pub struct EvaluatorFacts {
     pub nodes: Vec<NodeFact>,
     /// The ids to rate.
     pub rate: Vec<NodeId>,
+    /// Prompts v2: primitives the episode may still execute.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps_left: Option<u32>,
 }
 
 /// What the last executed primitive did.
@@ -333,6 +534,9 @@ pub struct AdvisorFacts {
     pub plan: Vec<Primitive>,
     /// Primitives the episode may still execute.
     pub steps_left: u32,
+    /// Prompts v2: the other pending plans in the tree, best first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub alternatives: Vec<Vec<Primitive>>,
 }
 
 /// The arborist's facts.
@@ -355,16 +559,24 @@ pub struct ArboristFacts {
     pub failed: Vec<FailedFact>,
 }
 
-/// The skill library as the proposer sees it, with the robot's limits filled in.
+/// The skill library as the proposer sees it, with the robot's limits filled in. Prompts v2 state the
+/// rules in the system message, so the library lists only each skill's parameters.
 pub(crate) fn skill_library(
     robot: &RobotSpec,
     skills: &[arbornav_core::SkillKind],
+    version: crate::PromptVersion,
 ) -> BTreeMap<String, String> {
     use arbornav_core::SkillKind;
     skills
         .iter()
         .map(|s| {
             let text = match s {
+                _ if version == crate::PromptVersion::V2 => match s {
+                    SkillKind::WalkTo => "target",
+                    SkillKind::PushTo => "object,target",
+                    SkillKind::ClimbOnto => "object",
+                }
+                .to_owned(),
                 SkillKind::WalkTo => "target; walks around obstacles on the current level".to_owned(),
                 SkillKind::PushTo => "object,target; movable box, robot on the ground, free path and spot; robot \
                                       ends behind the box"

@@ -28,7 +28,7 @@
 //! for id in tree.unevaluated() {
 //!     tree.set_evaluation(id, -0.1, true).unwrap(); // the evaluator's r(n)
 //! }
-//! tree.backup(&BackupParams { gamma: 0.9, aggregator: Aggregator::Sum, terminal_bonus: 1.0 });
+//! tree.backup(&BackupParams { gamma: 0.9, aggregator: Aggregator::Sum, ..BackupParams::paper() });
 //! // The branch that reaches the goal (terminal bonus) is the skeleton.
 //! assert_eq!(tree.select(), vec![NodeId(1), NodeId(2), NodeId(3)]);
 //! ```
@@ -47,10 +47,10 @@ mod tree;
 pub use error::PlannerError;
 pub use events::*;
 pub use facts::{
-    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ObjectFacts,
-    ProposerFacts, RobotFacts, SceneFacts,
+    AdvisorFacts, ArboristFacts, DerivedFacts, EvaluatorFacts, FailedFact, GapFact, LastStep,
+    NodeFact, ObjectFacts, ProposerFacts, RobotFacts, SceneFacts,
 };
 pub use offline::{OFFLINE_MODEL_ID, OfflineModel};
 pub use planner::{Planner, PlannerBuilder, PlannerConfig, ProposalMode};
-pub use roles::LlmRole;
+pub use roles::{LlmRole, PromptVersion, REASONING_FIELD};
 pub use tree::{Aggregator, BackupParams, MergeReport, PrimitiveTree, TreeNode};

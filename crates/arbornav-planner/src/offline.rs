@@ -127,12 +127,29 @@ impl OfflineModel {
             ))
         };
         let mut rng = ChaCha8Rng::seed_from_u64(request.seed.unwrap_or(0));
-        Ok(match role {
+        let schema = request.schema.as_ref().map(|s| &s.schema);
+        // The evaluator's scale is read from its schema, as a model reads it: r ≤ 0 means costs.
+        let costs = schema
+            .and_then(|s| s.pointer("/properties/nodes/items/properties/r/maximum"))
+            .and_then(Value::as_f64)
+            .is_some_and(|m| m <= 0.0);
+        let mut answer = match role {
             LlmRole::Proposer => self.propose(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
-            LlmRole::Evaluator => evaluate(&serde_json::from_str(facts).map_err(bad)?),
+            LlmRole::Evaluator => evaluate(&serde_json::from_str(facts).map_err(bad)?, costs),
             LlmRole::Advisor => self.advise(&serde_json::from_str(facts).map_err(bad)?),
             LlmRole::Arborist => self.edit(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
-        })
+        };
+        let wants_reasoning = schema
+            .and_then(|s| s.get("required"))
+            .and_then(Value::as_array)
+            .is_some_and(|r| r.iter().any(|f| f == crate::REASONING_FIELD));
+        if wants_reasoning && let Some(obj) = answer.as_object_mut() {
+            obj.insert(
+                crate::REASONING_FIELD.into(),
+                Value::from(reasoning(role, obj)),
+            );
+        }
+        Ok(answer)
     }
 
     fn belief(scene: &SceneFacts, max_steps: u32) -> SceneModel {
@@ -600,6 +617,28 @@ fn grid_points(belief: &SceneModel, step_m: f64) -> Vec<Vec2> {
     points
 }
 
+/// What the offline backend says it did, for the reasoning field: how it reached the answer, not a
+/// narrative (it has none).
+fn reasoning(role: LlmRole, answer: &serde_json::Map<String, Value>) -> String {
+    let len = |k: &str| answer.get(k).and_then(Value::as_array).map_or(0, Vec::len);
+    match role {
+        LlmRole::Proposer => format!(
+            "belief search over the estimates (untried boxes assumed movable): {} plan(s)",
+            len("plans")
+        ),
+        LlmRole::Evaluator => format!(
+            "each chain simulated on the estimates: {} node(s) rated",
+            len("nodes")
+        ),
+        LlmRole::Advisor => "cognition read from the last step and the observation".to_owned(),
+        LlmRole::Arborist => format!(
+            "tree checked on the estimates: {} pruned, {} branch(es) added",
+            len("prune"),
+            len("add")
+        ),
+    }
+}
+
 fn difficulty(skill: SkillKind) -> f64 {
     match skill {
         SkillKind::WalkTo => 0.05,
@@ -608,8 +647,9 @@ fn difficulty(skill: SkillKind) -> f64 {
     }
 }
 
-/// Ratings from the belief: executability by [`SceneModel::check`] in the state the ancestors leave.
-fn evaluate(f: &EvaluatorFacts) -> Value {
+/// Ratings from the belief: executability by [`SceneModel::check`] in the state the ancestors leave. With
+/// `costs` (the evaluator asked for r in [-1, 0]) progress is not rated, only difficulty and duration.
+fn evaluate(f: &EvaluatorFacts, costs: bool) -> Value {
     let belief = OfflineModel::belief(&f.scene, 10);
     let goal_top = belief
         .object(&f.scene.goal)
@@ -633,9 +673,10 @@ fn evaluate(f: &EvaluatorFacts) -> Value {
                 match m.apply(&n.p) {
                     Ok(e) => {
                         let rise = (m.robot.position_m.z - z0).max(0.0);
-                        let progress = 0.3 * rise / goal_top;
+                        let progress = if costs { 0.0 } else { 0.3 * rise / goal_top };
                         let r = progress - difficulty(n.p.skill()) - 0.01 * e.duration_s.max(0.0);
-                        (Some(m), (crate::facts::cm(r.clamp(-1.0, 1.0)), true))
+                        let max = if costs { 0.0 } else { 1.0 };
+                        (Some(m), (crate::facts::cm(r.clamp(-1.0, max)), true))
                     }
                     Err(_) => (None, (-1.0, false)),
                 }

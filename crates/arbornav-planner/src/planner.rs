@@ -14,7 +14,8 @@ use crate::facts::{
     SceneFacts, skill_library,
 };
 use crate::roles::{
-    AnswerChecker, LlmRole, answer_schema, check_advice, check_edit, check_proposals, check_ratings,
+    AnswerChecker, LlmRole, PromptVersion, SchemaOptions, answer_schema_with, check_advice,
+    check_edit, check_proposals, check_ratings,
 };
 use crate::tree::{Aggregator, BackupParams, PrimitiveTree};
 use arbornav_core::{
@@ -65,6 +66,18 @@ pub struct PlannerConfig {
     pub proposal_mode: ProposalMode,
     /// Completion-token caps per request, by role.
     pub max_tokens: BTreeMap<String, u32>,
+    /// Which prompts are sent (recorded with every call; a configuration recorded before versions
+    /// existed reads as v1).
+    #[serde(default = "prompts_v1")]
+    pub prompts: PromptVersion,
+    /// Prompts v2: every answer schema starts with a required reasoning string (counted in tokens, kept
+    /// in the trace and the recording).
+    #[serde(default)]
+    pub reasoning: bool,
+}
+
+fn prompts_v1() -> PromptVersion {
+    PromptVersion::V1
 }
 
 impl Default for PlannerConfig {
@@ -82,14 +95,16 @@ impl Default for PlannerConfig {
             max_stalls: 3,
             proposal_mode: ProposalMode::Batched,
             max_tokens: [
-                ("proposer", 1200),
-                ("evaluator", 600),
-                ("advisor", 200),
-                ("arborist", 1200),
+                ("proposer", 2000),
+                ("evaluator", 1200),
+                ("advisor", 600),
+                ("arborist", 2000),
             ]
             .into_iter()
             .map(|(k, v)| (k.to_owned(), v))
             .collect(),
+            prompts: PromptVersion::V2,
+            reasoning: true,
         }
     }
 }
@@ -172,6 +187,25 @@ impl PlannerBuilder {
         self.config.max_repairs = n;
         self
     }
+    /// Which prompts to send (default v2).
+    pub fn prompts(mut self, version: PromptVersion) -> Self {
+        self.config.prompts = version;
+        self
+    }
+
+    /// Prompts v2: ask for a reasoning field first in every answer (default on).
+    pub fn reasoning(mut self, on: bool) -> Self {
+        self.config.reasoning = on;
+        self
+    }
+
+    /// The whole backup (γ, aggregator, terminal bonus, step cost, reward cap); [`BackupParams::paper`]
+    /// is eq. (1) as written.
+    pub fn backup(mut self, backup: BackupParams) -> Self {
+        self.config.backup = backup;
+        self
+    }
+
     pub fn proposal_mode(mut self, mode: ProposalMode) -> Self {
         self.config.proposal_mode = mode;
         self
@@ -207,6 +241,24 @@ impl PlannerBuilder {
             return bad(
                 "terminal_bonus",
                 format!("{} is outside [0, 100]", c.backup.terminal_bonus),
+            );
+        }
+        if !(c.backup.step_cost.is_finite() && (0.0..=1.0).contains(&c.backup.step_cost)) {
+            return bad(
+                "step_cost",
+                format!("{} is outside [0, 1]", c.backup.step_cost),
+            );
+        }
+        if !(c.backup.max_reward.is_finite() && (-1.0..=1.0).contains(&c.backup.max_reward)) {
+            return bad(
+                "max_reward",
+                format!("{} is outside [-1, 1]", c.backup.max_reward),
+            );
+        }
+        if c.reasoning && c.prompts == PromptVersion::V1 {
+            return bad(
+                "reasoning",
+                "prompts v1 have no reasoning field: use prompts v2 or turn reasoning off".into(),
             );
         }
         if !(c.temperature.is_finite() && (0.0..=2.0).contains(&c.temperature)) {
@@ -321,6 +373,7 @@ impl Planner {
             model_failures_in_a_row: 0,
             last_model_failure: None,
             model_failure: None,
+            proposal_rejected: Vec::new(),
             task,
         };
         ep.emit(EpisodeEvent::Started {
@@ -384,12 +437,12 @@ fn check_task(task: &TaskSpec) -> Result<(), PlannerError> {
 }
 
 /// A request seed from the episode seed and the request's index (splitmix64), so that every request of an
-/// episode samples differently and reproducibly.
+/// episode samples differently and reproducibly; within 0..=2^63 − 1, which every server accepts.
 fn request_seed(seed: u64, index: u64) -> u64 {
     let mut z = seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    (z ^ (z >> 31)) & arbornav_llm::MAX_SEED
 }
 
 /// The reward the planner assumes for a node the evaluator did not rate.
@@ -427,6 +480,8 @@ struct Episode<'p, 's> {
     /// The latest such failure (role, error).
     last_model_failure: Option<(String, String)>,
     model_failure: Option<(String, String)>,
+    /// Why the latest proposal's answers were refused (prompts v2 shows them to the next proposal).
+    proposal_rejected: Vec<String>,
 }
 
 /// An isolated failed call is survived (a fallback or the next call saves the episode); this many in a
@@ -475,10 +530,36 @@ impl Episode<'_, '_> {
     }
 
     fn scene(&self) -> SceneFacts {
-        match &self.obs {
-            Some(obs) => SceneFacts::new(&self.task, obs, &self.learned),
-            None => SceneFacts::new(&self.task, &empty_observation(), &self.learned),
+        let empty;
+        let obs = match &self.obs {
+            Some(obs) => obs,
+            None => {
+                empty = empty_observation();
+                &empty
+            }
+        };
+        match self.cfg().prompts {
+            PromptVersion::V1 => SceneFacts::new(&self.task, obs, &self.learned),
+            PromptVersion::V2 => SceneFacts::new_v2(&self.task, obs, &self.learned),
         }
+    }
+
+    fn v2(&self) -> bool {
+        self.cfg().prompts == PromptVersion::V2
+    }
+
+    /// The role's system message in the configured prompts.
+    fn system(&self, role: LlmRole) -> &'static str {
+        role.system_prompt_for(self.cfg().prompts, self.cfg().backup.rates_costs())
+    }
+
+    /// The role's answer schema in the configured prompts.
+    fn schema(&self, role: LlmRole) -> Value {
+        let options = SchemaOptions {
+            reasoning: self.cfg().reasoning,
+            costs: self.v2() && self.cfg().backup.rates_costs(),
+        };
+        answer_schema_with(role, &self.cfg().skills, self.steps_left(), options)
     }
 
     fn steps_left(&self) -> u32 {
@@ -731,7 +812,8 @@ impl Episode<'_, '_> {
             .with_schema(role.as_str(), schema)
             .with_temperature(self.cfg().temperature)
             .with_seed(seed)
-            .with_label(role.as_str());
+            .with_label(role.as_str())
+            .with_prompt_version(self.cfg().prompts.as_str());
         if let Some(n) = self.cfg().max_tokens.get(role.as_str()) {
             request = request.with_max_tokens(*n);
         }
@@ -840,7 +922,7 @@ impl Episode<'_, '_> {
         schema: Value,
         check: impl Fn(&Self, &Value) -> Checked<T>,
     ) -> (Option<T>, Vec<String>) {
-        let mut messages = vec![Message::system(role.system_prompt()), Message::user(facts)];
+        let mut messages = vec![Message::system(self.system(role)), Message::user(facts)];
         let mut best = None;
         let mut all_rejected = Vec::new();
         for attempt in 0..=self.cfg().max_repairs {
@@ -901,6 +983,26 @@ impl Episode<'_, '_> {
         (best, all_rejected)
     }
 
+    /// The pending plans below the current node other than the selected one, best first (at most 4):
+    /// what the advisor of prompts v2 sees besides the plan being executed.
+    fn alternatives(&self) -> Vec<Vec<Primitive>> {
+        let skeleton = self.tree.select();
+        let pending = self.tree.pending();
+        let mut leaves: Vec<&crate::tree::TreeNode> = pending
+            .iter()
+            .copied()
+            .filter(|n| !pending.iter().any(|c| c.parent == Some(n.id)))
+            .filter(|n| skeleton.last() != Some(&n.id))
+            .collect();
+        leaves.sort_by(|a, b| b.q.total_cmp(&a.q).then(a.id.cmp(&b.id)));
+        leaves
+            .into_iter()
+            .take(4)
+            .filter_map(|n| self.tree.path_from_current(n.id).ok())
+            .map(|path| path.into_iter().cloned().collect())
+            .collect()
+    }
+
     fn node_fact(&self, id: NodeId) -> Option<NodeFact> {
         let n = self.tree.node(id)?;
         Some(NodeFact {
@@ -956,15 +1058,21 @@ impl Episode<'_, '_> {
     async fn propose(&mut self, k: u32, suggestion: Option<String>) -> Vec<Vec<Primitive>> {
         let scene = self.scene();
         let max_steps = self.steps_left();
-        let schema = answer_schema(LlmRole::Proposer, &self.cfg().skills, max_steps);
+        let schema = self.schema(LlmRole::Proposer);
+        let rejected = if self.v2() {
+            std::mem::take(&mut self.proposal_rejected)
+        } else {
+            Vec::new()
+        };
         let facts = |k: u32| ProposerFacts {
             instruction: self.task.instruction.clone(),
             k,
             max_steps,
-            skills: skill_library(&self.task.robot, &self.cfg().skills),
+            skills: skill_library(&self.task.robot, &self.cfg().skills, self.cfg().prompts),
             scene: scene.clone(),
             failed: self.failed_facts(),
             suggestion: suggestion.clone(),
+            rejected: rejected.clone(),
         };
         let check = |ep: &Self, v: &Value, k: u32| {
             let p = check_proposals(v, &ep.checker(&scene), k as usize);
@@ -980,7 +1088,7 @@ impl Episode<'_, '_> {
             let requests: Vec<ChatRequest> = (0..k)
                 .map(|_| {
                     let messages = vec![
-                        Message::system(LlmRole::Proposer.system_prompt()),
+                        Message::system(self.system(LlmRole::Proposer)),
                         Message::user(text.clone()),
                     ];
                     self.request(LlmRole::Proposer, messages, schema.clone())
@@ -998,6 +1106,7 @@ impl Episode<'_, '_> {
                             if let Some(stats) = self.roles.get_mut("proposer") {
                                 stats.invalid_answers += 1;
                             }
+                            self.remember_rejections(&checked.rejected);
                             let why = checked.rejected.join("; ");
                             self.log(
                                 LogLevel::Warning,
@@ -1012,10 +1121,30 @@ impl Episode<'_, '_> {
             return plans;
         }
         let text = to_json(&facts(k));
-        self.ask_checked(LlmRole::Proposer, text, schema, |ep, v| check(ep, v, k))
-            .await
-            .0
-            .unwrap_or_default()
+        let (plans, rejected) = self
+            .ask_checked(LlmRole::Proposer, text, schema, |ep, v| check(ep, v, k))
+            .await;
+        self.remember_rejections(&rejected);
+        plans.unwrap_or_default()
+    }
+
+    /// Keeps the latest proposal rejections (at most 6, without repeats) for the next proposal's facts.
+    fn remember_rejections(&mut self, rejected: &[String]) {
+        for r in rejected {
+            // "attempt 2: plan 0: ..." → "plan 0: ...": the attempt number means nothing to a new request.
+            let r = r
+                .split_once(": ")
+                .filter(|(a, _)| a.starts_with("attempt "))
+                .map_or(r.as_str(), |(_, r)| r);
+            let r: String = r.chars().take(300).collect();
+            if !self.proposal_rejected.contains(&r) {
+                self.proposal_rejected.push(r);
+            }
+        }
+        let n = self.proposal_rejected.len();
+        if n > 6 {
+            self.proposal_rejected.drain(..n - 6);
+        }
     }
 
     /// Rates `ids` in one request and prunes the non-executable ones.
@@ -1036,12 +1165,13 @@ impl Episode<'_, '_> {
         }
         let nodes: Vec<NodeFact> = shown.iter().filter_map(|id| self.node_fact(*id)).collect();
         let scene = self.scene();
-        let schema = answer_schema(LlmRole::Evaluator, &self.cfg().skills, self.steps_left());
+        let schema = self.schema(LlmRole::Evaluator);
         let text = to_json(&EvaluatorFacts {
             scene,
             current,
             nodes,
             rate: ids.clone(),
+            steps_left: self.v2().then(|| self.steps_left()),
         });
         let asked = ids.clone();
         let ratings = self
@@ -1124,7 +1254,12 @@ impl Episode<'_, '_> {
                 .filter_map(|id| self.tree.node(*id)?.primitive.clone())
                 .collect();
             let scene = self.scene();
-            let schema = answer_schema(LlmRole::Advisor, &self.cfg().skills, self.steps_left());
+            let schema = self.schema(LlmRole::Advisor);
+            let alternatives = if self.v2() {
+                self.alternatives()
+            } else {
+                Vec::new()
+            };
             let facts = AdvisorFacts {
                 scene,
                 last,
@@ -1132,6 +1267,7 @@ impl Episode<'_, '_> {
                 revised: revised.clone(),
                 plan,
                 steps_left: self.steps_left(),
+                alternatives,
             };
             let text = to_json(&facts);
             let advice = self
@@ -1201,7 +1337,7 @@ impl Episode<'_, '_> {
             .filter_map(|n| self.node_fact(n.id))
             .collect();
         let k = self.cfg().k;
-        let schema = answer_schema(LlmRole::Arborist, &self.cfg().skills, self.steps_left());
+        let schema = self.schema(LlmRole::Arborist);
         let facts = ArboristFacts {
             scene: scene.clone(),
             last,

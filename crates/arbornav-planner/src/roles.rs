@@ -12,6 +12,52 @@ use arbornav_core::{NodeId, ObjectId, Primitive, SkillKind};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::LazyLock;
+
+/// Which prompts the planner sends. Recorded in every recording's metadata and every cassette entry, so
+/// that an answer can be traced to the prompt it answered.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum PromptVersion {
+    /// The first prompts: centres and sizes only, one uncertainty, every plan ends on the goal.
+    V1,
+    /// Prompts v2 (the default): geometry computed from the estimates, the skill rules stated exactly
+    /// from the executor's constants, separate position and size uncertainties, the goal's estimated top,
+    /// the budget and what failures cost, plans that explore, earlier rejections, the advisor's view of
+    /// the alternatives, and an optional reasoning field.
+    #[default]
+    V2,
+}
+
+impl PromptVersion {
+    pub const ALL: [PromptVersion; 2] = [PromptVersion::V1, PromptVersion::V2];
+
+    /// The version's name: `v1`, `v2`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PromptVersion::V1 => "v1",
+            PromptVersion::V2 => "v2",
+        }
+    }
+}
+
+impl std::fmt::Display for PromptVersion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for PromptVersion {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        PromptVersion::ALL
+            .into_iter()
+            .find(|v| v.as_str() == s)
+            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1 or v2)"))
+    }
+}
 
 /// A language-model role of the planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -50,13 +96,28 @@ impl LlmRole {
         LlmRole::ALL.into_iter().find(|r| r.as_str() == s)
     }
 
-    /// The system message of the role.
+    /// The system message of the role in prompts v1.
     pub fn system_prompt(self) -> &'static str {
         match self {
             LlmRole::Proposer => PROPOSER_SYSTEM,
             LlmRole::Evaluator => EVALUATOR_SYSTEM,
             LlmRole::Advisor => ADVISOR_SYSTEM,
             LlmRole::Arborist => ARBORIST_SYSTEM,
+        }
+    }
+
+    /// The system message of the role in `version`. `costs`: the evaluator is asked for ratings as costs
+    /// in [-1, 0] (the default backup, [`crate::BackupParams::rates_costs`]) rather than in [-1, 1].
+    pub fn system_prompt_for(self, version: PromptVersion, costs: bool) -> &'static str {
+        match version {
+            PromptVersion::V1 => self.system_prompt(),
+            PromptVersion::V2 => match self {
+                LlmRole::Proposer => &PROPOSER_V2,
+                LlmRole::Evaluator if costs => &EVALUATOR_V2_COSTS,
+                LlmRole::Evaluator => &EVALUATOR_V2_SIGNED,
+                LlmRole::Advisor => &ADVISOR_V2,
+                LlmRole::Arborist => &ARBORIST_V2,
+            },
         }
     }
 }
@@ -106,6 +167,109 @@ nodes, steps: at most max_steps primitives ending with climb_onto the goal}. Do 
 marked here."
 );
 
+/// What every v2 prompt says about the world, the facts and the skills. The numbers are the executor's
+/// own constants (arbornav-core's feasibility rules), so the prompt cannot drift from what is checked.
+fn v2_frame() -> String {
+    use arbornav_core::{BESIDE_MARGIN_M, PUSH_ATTEMPT_S, PUSH_GAP_M};
+    format!(
+        "\n\nWORLD. x east, y north, z up, metres; headings in degrees counter-clockwise from east. area_m is \
+the polygon the robot and every box must stay inside. Objects are axis-aligned boxes: at_m footprint centre, size_m \
+extents x, y, z, z_m base height if not 0; computed from these: edges_m [west x, east x, south y, north y], top_m, \
+dist_m (robot centre to the footprint), rise_m (top above the robot's level), goal_rise_m (the goal's top above \
+this box's top), walk_sides (sides the robot can walk to now without pushing anything). gaps lists free gaps \
+narrower than 1.2 m between facing footprints; the robot walks through gaps of at least robot.passes_gap_m. \
+robot.climbable_now lists what it could climb from where it stands. Everything is an estimate: sigma_xy_m \
+(position) and sigma_m (each size and the height) are one standard deviation, and estimates made from far away can \
+be off by more; they improve as the robot comes closer (revised objects). Keep a margin of about 2 sigma from a \
+limit. movable: unknown = never tried; a box becomes false after a push that did not move it. The robot sees \
+objects within robot.sensing_range_m and robot.fov_deg around its heading; an object not listed has not been seen, \
+and no step may name it (goal_seen false: the goal itself has not been seen yet). Numbers in the instruction are \
+nominal; the facts are what the robot measured.\n\nSKILLS (every step is checked against these rules on the \
+estimates before it runs).\n- walk_to target: walks a collision-free path on the robot's level, keeping its centre \
+robot.passes_gap_m/2 from every footprint. On top of an object it can only walk within that top (climbing down is \
+not a skill).\n- push_to object target: a movable box on the robot's level; the robot must be on the ground. The \
+robot walks by itself to the box's side opposite the push direction (that spot must be reachable; no walk_to is \
+needed first), then pushes the box straight to the target or, if that is blocked, L-shaped (along x then y, or y \
+then x); the box's swept footprint, the robot's path behind it and the final spot must be free and inside area_m. \
+The robot ends behind the box, against the direction of the last leg. Pushing an immovable box fails after \
+{attempt} s.\n- climb_onto object: does not walk first: the robot's centre must already be \
+within robot.reach_m of the object's footprint (dist_m); its top must be 0.02 m to robot.max_climb_m above the \
+robot's level (rise_m) and at least robot.size_m[1] wide in x and in y; walls cannot be climbed. The robot ends at \
+the centre of the top, on that level; from there it can climb onto a higher object whose footprint is within \
+robot.reach_m.\n- Targets: {{\"type\":\"beside\",\"object\":ID,\"side\":\"north|south|east|west\"}} or \
+{{\"type\":\"point\",\"x\":X,\"y\":Y}} inside area_m. walk_to beside O S: the robot's centre ends \
+robot.passes_gap_m/2 + {margin} m out from O's S face, centred on it. push_to beside O S: the box ends touching O's \
+S face ({gap} m gap), centred on it.\n- Budget: every executed primitive, failed or not, uses one of the episode's \
+remaining steps (max_steps or steps_left in the facts). A failed primitive leaves the robot and the boxes where they were (with physical skills, nearly so).\n\nANSWER with \
+the JSON object only. If the answer schema has a _reasoning field, write your reasoning there first, briefly: the \
+numbers that decide.",
+        attempt = PUSH_ATTEMPT_S,
+        margin = BESIDE_MARGIN_M,
+        gap = PUSH_GAP_M,
+    )
+}
+
+static PROPOSER_V2: LazyLock<String> = LazyLock::new(|| {
+    "You plan for a quadruped robot that must stand on top of the goal object. It climbs at most \
+robot.max_climb_m, so it may have to push boxes next to the goal, or onto each other's sides as stairs, and climb \
+them as steps. Propose k different plans, most promising first (your order breaks ties), each a list of at most \
+max_steps primitives. A plan that reaches the goal ends with climb_onto the goal. While the goal or a box a plan \
+needs has not been seen, or no plan can reach the goal yet, a plan may instead end after exploring (walk_to a point \
+from which an unseen part of the area comes into view) or clearing the way; the robot replans after it. Use as few \
+steps as the task allows: every step uses budget and can fail. Do not repeat a failed primitive marked here (here: \
+it failed from the robot's current state). rejected: why earlier answers to this request were refused; do not \
+send them again."
+        .to_owned()
+        + &v2_frame()
+});
+
+fn evaluator_v2(scale: &str) -> String {
+    format!(
+        "You rate nodes of a primitive tree for a quadruped robot. A node's primitive runs after its parent's \
+(its plan is the chain from current down to it); current is where the robot is now. For every id in rate give \
+executable: whether it can succeed in the state its ancestors leave, by the skill rules on the estimates (say false \
+only when it surely cannot), and r: {scale}{frame}",
+        frame = v2_frame()
+    )
+}
+
+static EVALUATOR_V2_COSTS: LazyLock<String> = LazyLock::new(|| {
+    evaluator_v2(
+        "in [-1, 0], minus the node's difficulty and risk (0: certain and quick; -0.3: a long walk or a push \
+with little room; -1: likely to fail). Do not rate progress: a plan that reaches the goal earns +1 at its end and \
+every node costs 0.1, so the shortest plan that surely works is worth most.",
+    )
+});
+
+static EVALUATOR_V2_SIGNED: LazyLock<String> = LazyLock::new(|| {
+    evaluator_v2(
+        "in [-1, 1], the node's contribution to reaching the goal minus its difficulty (pushing is harder than \
+walking, long moves cost more). Node values add up along a plan (discounted by 0.9 per step) and a plan that \
+reaches the goal earns +1 at its end.",
+    )
+});
+
+static ADVISOR_V2: LazyLock<String> = LazyLock::new(|| {
+    "You monitor a quadruped robot executing a plan towards the top of the goal object. After the last step \
+(last), say which cognition applies: failure (the step failed), new_object (a newly seen object may give a better \
+plan), revaluation (revised estimates change whether the plan works), or none. plan is the rest of the current \
+plan; alternatives are the other plans already in the tree that the tree editor can switch to. Set replan only if \
+plan is no longer the best way to the goal, and give a one-sentence suggestion for the tree editor (which plan to \
+keep, prune or add)."
+        .to_owned()
+        + &v2_frame()
+});
+
+static ARBORIST_V2: LazyLock<String> = LazyLock::new(|| {
+    "You edit a primitive tree for a quadruped robot after the advisor's suggestion. nodes are the pending \
+primitives below current (each runs after its parent); skeleton is the plan being executed. prune: ids of nodes \
+that cannot succeed (their subtrees go with them). add: at most k new branches {parent: current or an id in nodes, \
+steps: at most max_steps primitives}, each ending with climb_onto the goal, or, while the goal cannot be reached \
+yet, with exploring or clearing steps. Prefer short branches. Do not repeat a failed primitive marked here."
+        .to_owned()
+        + &v2_frame()
+});
+
 /// The `$defs` of the plan schemas: one primitive (restricted to the library's skills) and its target.
 /// Object ids are plain strings: listing them as enums would repeat every id three times per schema, and
 /// validation rejects unknown ids anyway.
@@ -135,6 +299,51 @@ fn plan_defs(skills: &[SkillKind]) -> Value {
         .collect();
     json!({"target": target, "step": {"anyOf": variants}})
 }
+
+/// How an answer schema is shaped beyond the role: a reasoning field first, and the evaluator's scale.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct SchemaOptions {
+    pub reasoning: bool,
+    pub costs: bool,
+}
+
+/// The answer schema of a role, with the options of prompts v2: a required `reasoning` string as the
+/// first property (servers generate properties in order, so the reasoning comes before the decision), and
+/// ratings in [-1, 0] when they are costs.
+pub(crate) fn answer_schema_with(
+    role: LlmRole,
+    skills: &[SkillKind],
+    max_steps: u32,
+    options: SchemaOptions,
+) -> Value {
+    let mut schema = answer_schema(role, skills, max_steps);
+    if options.costs && role == LlmRole::Evaluator {
+        schema["properties"]["nodes"]["items"]["properties"]["r"]["maximum"] = json!(0);
+    }
+    if options.reasoning
+        && let Some(props) = schema.get_mut("properties").and_then(Value::as_object_mut)
+    {
+        let mut with = serde_json::Map::new();
+        with.insert(
+            REASONING_FIELD.into(),
+            json!({"type": "string", "maxLength": MAX_REASONING_CHARS}),
+        );
+        with.extend(std::mem::take(props));
+        *props = with;
+        if let Some(required) = schema.get_mut("required").and_then(Value::as_array_mut) {
+            required.insert(0, json!(REASONING_FIELD));
+        }
+    }
+    schema
+}
+
+/// The name of the reasoning field. JSON objects are sent with their keys sorted, and servers with
+/// structured output generate properties in the schema's order: the leading underscore puts the
+/// reasoning before every other property, so the model reasons before it decides.
+pub const REASONING_FIELD: &str = "_reasoning";
+
+/// Longest reasoning accepted in an answer, characters.
+pub(crate) const MAX_REASONING_CHARS: usize = 4000;
 
 /// The answer schema of a role.
 pub(crate) fn answer_schema(role: LlmRole, skills: &[SkillKind], max_steps: u32) -> Value {

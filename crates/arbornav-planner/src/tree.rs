@@ -43,7 +43,15 @@ impl std::str::FromStr for Aggregator {
     }
 }
 
-/// The numbers of the backup.
+/// The numbers of the backup:
+/// `Q(n) = min(r(n), max_reward) − step_cost + bonus(n) + γ · agg_{live children c} Q(c)`.
+///
+/// [`BackupParams::paper`] is eq. (1) exactly (`max_reward` 1, `step_cost` 0). The default does not reward
+/// length: ratings count only as costs (`max_reward` 0: the evaluator of prompts v2 is asked for r in
+/// [-1, 0], and a positive rating is read as 0) and every node costs `step_cost`, so of two plans that
+/// reach the goal the shorter and surer one is worth more, whatever scale a model rates on. Under eq. (1)
+/// with ratings of +0.3 a 7-node chain backs up to about 2.1 and a 3-node chain to about 1.6; under the
+/// default, with any ratings, the 3-node chain is worth more.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BackupParams {
     /// Discount factor γ of eq. (1), in [0, 1].
@@ -51,6 +59,16 @@ pub struct BackupParams {
     pub aggregator: Aggregator,
     /// Added to the reward of a live leaf whose plan reaches the goal (the paper's terminal reward).
     pub terminal_bonus: f64,
+    /// Subtracted from every live node's reward (0 in eq. (1)).
+    #[serde(default)]
+    pub step_cost: f64,
+    /// Ratings above this count as this (1 in eq. (1): no cap).
+    #[serde(default = "one")]
+    pub max_reward: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Default for BackupParams {
@@ -59,7 +77,25 @@ impl Default for BackupParams {
             gamma: 0.9,
             aggregator: Aggregator::Sum,
             terminal_bonus: 1.0,
+            step_cost: 0.1,
+            max_reward: 0.0,
         }
+    }
+}
+
+impl BackupParams {
+    /// Eq. (1) of the paper as written: `Q(n) = r(n) + γ Σ Q(c)`, ratings in [-1, 1], no step cost.
+    pub fn paper() -> Self {
+        Self {
+            step_cost: 0.0,
+            max_reward: 1.0,
+            ..Self::default()
+        }
+    }
+
+    /// Whether ratings are costs (r ≤ 0), as the evaluator of prompts v2 is then asked for.
+    pub fn rates_costs(&self) -> bool {
+        self.max_reward <= 0.0
     }
 }
 
@@ -436,7 +472,9 @@ impl PrimitiveTree {
             let bonus = if terminal { params.terminal_bonus } else { 0.0 };
             if let Some(node) = self.nodes.get_mut(&id) {
                 node.terminal = terminal;
-                node.q = node.r + bonus + params.gamma * continuation;
+                node.q = node.r.min(params.max_reward) - params.step_cost
+                    + bonus
+                    + params.gamma * continuation;
             }
         }
     }
@@ -569,6 +607,7 @@ mod tests {
             gamma: 0.5,
             aggregator: Aggregator::Sum,
             terminal_bonus: 1.0,
+            ..BackupParams::paper()
         };
         t.backup(&p);
         let q = |i| t.node(NodeId(i)).unwrap().q;
@@ -590,6 +629,7 @@ mod tests {
             gamma: 0.5,
             aggregator: Aggregator::Max,
             terminal_bonus: 1.0,
+            ..BackupParams::paper()
         };
         t.backup(&p);
         let q = |i| t.node(NodeId(i)).unwrap().q;
@@ -602,6 +642,7 @@ mod tests {
             gamma: 0.9,
             aggregator: Aggregator::Sum,
             terminal_bonus: 2.0,
+            ..BackupParams::paper()
         };
         t.backup(&big);
         assert_eq!(t.select(), vec![NodeId(1), NodeId(4)]);
@@ -612,16 +653,56 @@ mod tests {
         assert_eq!(t.select(), vec![NodeId(5)]);
     }
 
+    /// The finding of a capable model in the loop: rated mostly positive, eq. (1) makes a 7-node branch
+    /// beat a 3-node one; the default backup does not, whatever the ratings' sign.
+    #[test]
+    fn the_default_backup_does_not_reward_length() {
+        let long: Vec<Primitive> = (0..6)
+            .map(|i| Primitive::WalkTo {
+                target: Target::Point {
+                    x: f64::from(i),
+                    y: 1.0,
+                },
+            })
+            .chain([climb("platform")])
+            .collect();
+        let short = [walk("red_box"), climb("red_box"), climb("platform")];
+        for r in [0.3, 0.0, -0.2] {
+            let mut t = PrimitiveTree::new("platform".into());
+            t.merge_plan(PrimitiveTree::ROOT, &long).unwrap();
+            t.merge_plan(PrimitiveTree::ROOT, &short).unwrap();
+            let ids: Vec<NodeId> = t
+                .nodes()
+                .map(|n| n.id)
+                .filter(|id| *id != PrimitiveTree::ROOT)
+                .collect();
+            for id in ids {
+                t.set_evaluation(id, r, true).unwrap();
+            }
+            t.backup(&BackupParams::paper());
+            let paper = t.select().len();
+            t.backup(&BackupParams::default());
+            assert_eq!(
+                t.select().len(),
+                3,
+                "r = {r}: the default backup picks the 3-node plan"
+            );
+            if r > 0.0 {
+                assert_eq!(paper, 7, "r = {r}: eq. (1) picks the 7-node plan");
+            }
+        }
+    }
+
     #[test]
     fn terminal_bonus_only_for_goal_leaves() {
         let mut t = PrimitiveTree::new("platform".into());
         t.merge_plan(PrimitiveTree::ROOT, &[walk("red_box"), climb("red_box")])
             .unwrap();
-        t.backup(&BackupParams::default());
+        t.backup(&BackupParams::paper());
         assert!(!t.node(NodeId(2)).unwrap().terminal);
         assert!(close(t.node(NodeId(2)).unwrap().q, 0.0));
         t.merge_plan(NodeId(2), &[climb("platform")]).unwrap();
-        t.backup(&BackupParams::default());
+        t.backup(&BackupParams::paper());
         assert!(t.node(NodeId(3)).unwrap().terminal);
         assert!(close(t.node(NodeId(1)).unwrap().q, 0.81));
     }
@@ -633,6 +714,7 @@ mod tests {
             gamma: 0.5,
             aggregator: Aggregator::Sum,
             terminal_bonus: 1.0,
+            ..BackupParams::paper()
         };
         t.set_evaluation(NodeId(5), -0.5, false).unwrap();
         assert_eq!(t.node(NodeId(5)).unwrap().status, NodeStatus::Pruned);

@@ -134,3 +134,29 @@ async fn a_task_without_area_is_an_error_not_a_panic() {
         .await;
     assert!(matches!(r, Err(PlannerError::Task { .. })), "{r:?}");
 }
+
+/// vLLM validates `seed` as a signed 64-bit integer and refuses larger ones with HTTP 400: every request
+/// of every method, over many episode seeds, stays within 0..=2^63 − 1.
+#[tokio::test]
+async fn every_request_seed_fits_a_signed_64_bit_integer() {
+    let mut requests = 0;
+    for method in Method::ALL {
+        for seed in [0, 1, u64::MAX, 0x8000_0000_0000_0000, 12_345_678_901] {
+            for make in [common::s1 as fn() -> common::ModelEnv, common::s3] {
+                let mut env = make();
+                let (_, sink) = run(builder(method, seed).build().unwrap(), &mut env).await;
+                for e in &sink.0 {
+                    if let EpisodeEvent::LlmCall(call) = &e.event {
+                        let s = call.request.seed.expect("every request is seeded");
+                        assert!(
+                            i64::try_from(s).is_ok(),
+                            "{method:?} seed {seed}: request seed {s}"
+                        );
+                        requests += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(requests > 100, "{requests} requests checked");
+}

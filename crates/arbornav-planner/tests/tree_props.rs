@@ -28,17 +28,26 @@ fn plans() -> impl Strategy<Value = Vec<Vec<Primitive>>> {
 }
 
 fn params() -> impl Strategy<Value = BackupParams> {
-    (0.0..=1.0f64, prop::bool::ANY, 0.0..3.0f64).prop_map(|(gamma, sum, terminal_bonus)| {
-        BackupParams {
-            gamma,
-            aggregator: if sum {
-                Aggregator::Sum
-            } else {
-                Aggregator::Max
+    (
+        0.0..=1.0f64,
+        prop::bool::ANY,
+        0.0..3.0f64,
+        0.0..0.3f64,
+        prop::bool::ANY,
+    )
+        .prop_map(
+            |(gamma, sum, terminal_bonus, step_cost, costs)| BackupParams {
+                gamma,
+                aggregator: if sum {
+                    Aggregator::Sum
+                } else {
+                    Aggregator::Max
+                },
+                terminal_bonus,
+                step_cost,
+                max_reward: if costs { 0.0 } else { 1.0 },
             },
-            terminal_bonus,
-        }
-    })
+        )
 }
 
 /// The live part of a tree as a set of key paths from the root: what merging must not depend on.

@@ -158,9 +158,10 @@ impl Perception {
     }
 
     /// The seeded estimate of an object seen from `distance_m` in observation `step`.
-    fn estimate(&self, o: &TruthObject, distance_m: f64, step: u32) -> (Vec3, Vec2, f64) {
+    /// Returns (size, footprint centre, size sigma, position sigma).
+    fn estimate(&self, o: &TruthObject, distance_m: f64, step: u32) -> (Vec3, Vec2, f64, f64) {
         if o.kind == ObjectKind::Wall && self.config.exact_walls {
-            return (o.size_m, o.position_m, 0.0);
+            return (o.size_m, o.position_m, 0.0, 0.0);
         }
         let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(self.seed, o.id.as_str(), step));
         let s_sigma = self.size_sigma_m(distance_m);
@@ -172,7 +173,7 @@ impl Perception {
             .max(MIN_ESTIMATED_EXTENT_M);
         let px = o.position_m.x + p_sigma * n();
         let py = o.position_m.y + p_sigma * n();
-        (Vec3::new(sx, sy, sz), Vec2::new(px, py), s_sigma)
+        (Vec3::new(sx, sy, sz), Vec2::new(px, py), s_sigma, p_sigma)
     }
 
     /// What the robot believes about `o` after seeing it from `distance_m` in observation `step`.
@@ -183,7 +184,7 @@ impl Perception {
         step: u32,
         visible: bool,
     ) -> PerceivedObject {
-        let (size_m, position_m, sigma) = self.estimate(o, distance_m, step);
+        let (size_m, position_m, sigma, position_sigma_m) = self.estimate(o, distance_m, step);
         PerceivedObject {
             id: o.id.clone(),
             kind: o.kind,
@@ -191,6 +192,7 @@ impl Perception {
             size_m,
             position_m: Vec3::new(position_m.x, position_m.y, 0.0),
             size_sigma_m: sigma,
+            position_sigma_m,
             movable: if o.kind == ObjectKind::Box {
                 Movability::Unknown
             } else {

@@ -2,8 +2,8 @@
 
 use anyhow::{Context, Result, bail};
 use arbornav_llm::{
-    Cassette, ChatModel, EndpointLimits, OpenAiConfig, OpenAiModel, RecordingModel, ReplayModel,
-    RetryPolicy, StructuredMode, StructuredPolicy,
+    Cassette, ChatModel, EndpointLimits, ManualModel, OpenAiConfig, OpenAiModel, RecordingModel,
+    ReplayModel, RetryPolicy, StructuredMode, StructuredPolicy,
 };
 use arbornav_planner::OfflineModel;
 use std::path::PathBuf;
@@ -19,6 +19,9 @@ pub enum BackendKind {
     Openai,
     /// Answers from a cassette recorded earlier (`--cassette`); fails on a request it has no answer for.
     Replay,
+    /// A person or any program plays the model: each request is written to `--manual-dir` as a prompt
+    /// and the answer is read back from a file (docs/llm.md, "Playing the model").
+    Manual,
 }
 
 /// The model flags shared by `bench` and `run`.
@@ -37,7 +40,7 @@ pub struct ModelArgs {
     /// Structured-output mode: auto (learned from the server's refusals), json_schema, json_object, text.
     #[arg(long, default_value = "auto")]
     pub structured: String,
-    /// Per-request timeout, seconds.
+    /// Per-request timeout, seconds (`--backend manual`: how long to wait for each answer).
     #[arg(long, default_value_t = 120.0)]
     pub timeout_secs: f64,
     /// Retries after a failed attempt.
@@ -58,6 +61,9 @@ pub struct ModelArgs {
     /// Append every call to this cassette (any backend), to rerun it later with `--backend replay`.
     #[arg(long)]
     pub record_cassette: Option<PathBuf>,
+    /// Folder the manual backend writes requests to and reads answers from.
+    #[arg(long, default_value = "manual")]
+    pub manual_dir: PathBuf,
 }
 
 /// Builds the backend the flags describe.
@@ -72,6 +78,22 @@ pub fn build_model(args: &ModelArgs) -> Result<Arc<dyn ChatModel>> {
                 ReplayModel::from_file(path)
                     .with_context(|| format!("cannot load cassette {}", path.display()))?,
             )
+        }
+        BackendKind::Manual => {
+            if !(args.timeout_secs.is_finite() && args.timeout_secs > 0.0) {
+                bail!("--timeout-secs must be a positive number of seconds");
+            }
+            let mut model = ManualModel::new(&args.manual_dir)
+                .with_timeout(Duration::from_secs_f64(args.timeout_secs.min(1e9)));
+            if let Some(id) = &args.model {
+                model = model.with_model_id(format!("manual:{id}"));
+            }
+            eprintln!(
+                "manual backend: answer each {}/NNNNN-ROLE.prompt.md with NNNNN-ROLE.answer.json (timeout {} s each)",
+                args.manual_dir.display(),
+                args.timeout_secs
+            );
+            Arc::new(model)
         }
         BackendKind::Openai => {
             if !(args.timeout_secs.is_finite() && args.timeout_secs > 0.0) {

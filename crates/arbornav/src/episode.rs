@@ -4,7 +4,9 @@
 use anyhow::{Context, Result};
 use arbornav_core::Environment;
 use arbornav_llm::{BackendInfo, ChatModel, CostLedger, Pricing};
-use arbornav_planner::{Aggregator, EpisodeSummary, EventSink, Method, NullSink, Planner};
+use arbornav_planner::{
+    Aggregator, BackupParams, EpisodeSummary, EventSink, Method, NullSink, Planner, PromptVersion,
+};
 use arbornav_record::{McapRecorder, RecordingMeta};
 use arbornav_sim::{PerfectEnv, Scenario};
 use arbornav_skills::{PhysicsEnv, PolicySet};
@@ -115,6 +117,14 @@ pub struct PlannerOptions {
     pub k: u32,
     pub gamma: f64,
     pub aggregator: Aggregator,
+    /// Cost of every node in the backup (0 with the paper's eq. (1)); see [`BackupParams`].
+    pub step_cost: f64,
+    /// Ratings above this count as this (0: ratings are costs, the default; 1: eq. (1) as written).
+    pub max_reward: f64,
+    /// Which prompts the planner sends.
+    pub prompts: PromptVersion,
+    /// Prompts v2: a reasoning field first in every answer.
+    pub reasoning: bool,
     pub temperature: f32,
     pub pricing: Pricing,
     /// The model id tokens are priced as.
@@ -132,6 +142,10 @@ impl PlannerOptions {
             k: 3,
             gamma: 0.9,
             aggregator: Aggregator::Sum,
+            step_cost: BackupParams::default().step_cost,
+            max_reward: BackupParams::default().max_reward,
+            prompts: PromptVersion::default(),
+            reasoning: true,
             temperature: 0.7,
             pricing,
             pricing_model,
@@ -142,15 +156,29 @@ impl PlannerOptions {
     /// primitives.
     pub fn caption(&self, info: BackendInfo, executor: ExecutorKind) -> String {
         format!(
-            "Model: {} ({}); cost priced as {} per the pricing table; K = {}, γ = {}, {:?} backup; \
-             executor: {}. SR = successes/runs (goal within 10 primitives); plan length over \
+            "Model: {} ({}); cost priced as {} per the pricing table; prompts {}{}; K = {}, γ = {}, {:?} \
+             backup{}; executor: {}. SR = successes/runs (goal within 10 primitives); plan length over \
              successful runs; mean ± sample std.",
             info.model,
             info.backend,
             self.pricing_model,
+            self.prompts,
+            if self.reasoning {
+                " with reasoning"
+            } else {
+                ""
+            },
             self.k,
             self.gamma,
             self.aggregator,
+            if self.step_cost == 0.0 && self.max_reward >= 1.0 {
+                " (eq. (1) as written)".to_owned()
+            } else {
+                format!(
+                    " with step cost {} and ratings capped at {}",
+                    self.step_cost, self.max_reward
+                )
+            },
             executor.description()
         )
     }
@@ -162,8 +190,15 @@ impl PlannerOptions {
             .model(model)
             .ledger(CostLedger::new(self.pricing.clone()))
             .k(self.k)
-            .gamma(self.gamma)
-            .aggregator(self.aggregator)
+            .backup(BackupParams {
+                gamma: self.gamma,
+                aggregator: self.aggregator,
+                step_cost: self.step_cost,
+                max_reward: self.max_reward,
+                ..BackupParams::default()
+            })
+            .prompts(self.prompts)
+            .reasoning(self.reasoning && self.prompts == PromptVersion::V2)
             .temperature(self.temperature)
             .pricing_model(self.pricing_model.clone())
             .seed(seed)

@@ -76,6 +76,19 @@ enum ScenarioCommand {
     },
 }
 
+/// The backup of the tree method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum BackupKind {
+    Robust,
+    Paper,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
+
 #[derive(Args, Debug, Clone)]
 struct PlannerArgs {
     /// Plans proposed per expansion by the tree method.
@@ -87,6 +100,19 @@ struct PlannerArgs {
     /// Backup aggregator over children: sum (eq. (1)) or max.
     #[arg(long, default_value = "sum")]
     aggregator: String,
+    /// Backup: robust (ratings are costs, every node costs --step-cost: does not reward length) or
+    /// paper (eq. (1) exactly as written: ratings in [-1, 1], no step cost).
+    #[arg(long, value_enum, default_value_t = BackupKind::Robust)]
+    backup: BackupKind,
+    /// Cost of every node in the robust backup.
+    #[arg(long, default_value_t = 0.1)]
+    step_cost: f64,
+    /// Prompts: v2 (geometry computed, rules stated exactly, exploring plans) or v1 (the first prompts).
+    #[arg(long, default_value = "v2")]
+    prompts: String,
+    /// Prompts v2: ask for a reasoning field first in every answer (v1 has none).
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    reasoning: OnOff,
     /// Sampling temperature sent with every request.
     #[arg(long, default_value_t = 0.7)]
     temperature: f32,
@@ -254,6 +280,18 @@ fn planner_options(args: &PlannerArgs, model: &ModelArgs) -> Result<PlannerOptio
         "max" => Aggregator::Max,
         other => bail!("unknown aggregator `{other}` (sum or max)"),
     };
+    (opts.step_cost, opts.max_reward) = match args.backup {
+        BackupKind::Robust => {
+            if !(args.step_cost.is_finite() && (0.0..=1.0).contains(&args.step_cost)) {
+                bail!("--step-cost must be within [0, 1]");
+            }
+            (args.step_cost, 0.0)
+        }
+        BackupKind::Paper => (0.0, 1.0),
+    };
+    opts.prompts = args.prompts.parse().map_err(anyhow::Error::msg)?;
+    opts.reasoning = args.reasoning == OnOff::On;
+
     if let Some(m) = &args.price_as {
         opts.pricing_model = m.clone();
     } else if model.backend == backend::BackendKind::Openai

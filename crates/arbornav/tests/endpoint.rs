@@ -1,6 +1,7 @@
 //! The planner against a loopback OpenAI-compatible server that behaves like a hostile or costly one:
 //! rejected answers that are billed are paid for (episode cost, cost cap), and a key the server echoes
-//! back is never recorded (cassette, every decompressed MCAP message) nor printed.
+//! back is never recorded (cassette, every decompressed MCAP message) nor printed. Like vLLM, the server
+//! refuses a `seed` outside the signed 64-bit range (HTTP 400).
 #![allow(clippy::unwrap_used)]
 
 use arbornav::bench::BenchConfig;
@@ -82,6 +83,17 @@ async fn serve(
     }
     let body: Value = serde_json::from_slice(&buf[head_end..head_end + length]).unwrap();
     let index = requests.fetch_add(1, Ordering::SeqCst);
+    // Like vLLM, which validates `seed` as a signed 64-bit integer and answers 400 otherwise.
+    if body.get("seed").is_some_and(|s| s.as_i64().is_none()) {
+        let reply = r#"{"object":"error","message":"seed: Input should be less than or equal to 9223372036854775807","code":400}"#;
+        let response = format!(
+            "HTTP/1.1 400 Bad Request\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{reply}",
+            reply.len()
+        );
+        let _ = stream.write_all(response.as_bytes()).await;
+        let _ = stream.shutdown().await;
+        return;
+    }
     let (text, prompt, completion) = answer(index, &body);
     {
         let mut b = billed.lock().unwrap();

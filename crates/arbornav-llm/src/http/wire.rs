@@ -64,7 +64,8 @@ pub(crate) fn request_body(
         obj.insert("temperature".into(), json!(t));
     }
     if let Some(s) = seed {
-        obj.insert("seed".into(), json!(s));
+        // A seed set directly on the field (not through `with_seed`) is masked here too.
+        obj.insert("seed".into(), json!(s & crate::MAX_SEED));
     }
     if let Some(n) = max_tokens {
         obj.insert("max_tokens".into(), json!(n));
@@ -165,6 +166,22 @@ mod tests {
             name: "plan".into(),
             schema: json!({"type": "object"}),
         }
+    }
+
+    /// vLLM validates `seed` as a signed 64-bit integer: a seed set past `with_seed` is masked on the wire.
+    #[test]
+    fn the_seed_sent_fits_a_signed_64_bit_integer() {
+        let msgs = [Message::user("go")];
+        let req = ChatRequest {
+            seed: Some(u64::MAX),
+            ..ChatRequest::new(msgs.to_vec())
+        };
+        let b = request_body("m", &msgs, &req, StructuredMode::Text, true);
+        assert!(b["seed"].as_i64().is_some(), "{}", b["seed"]);
+        assert_eq!(
+            ChatRequest::new(vec![]).with_seed(u64::MAX).seed,
+            Some(crate::MAX_SEED)
+        );
     }
 
     #[test]

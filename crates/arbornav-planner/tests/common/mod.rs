@@ -115,6 +115,7 @@ impl Environment for ModelEnv {
                     size_m: Vec3::new(s.x, s.y, o.height_m),
                     position_m: Vec3::new(o.center().x, o.center().y, o.base_z_m),
                     size_sigma_m: 0.0,
+                    position_sigma_m: 0.0,
                     movable: match o.kind {
                         ObjectKind::Box => self
                             .learned

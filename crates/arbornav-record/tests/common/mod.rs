@@ -128,6 +128,7 @@ fn perceived(
         size_m: size,
         position_m: pos,
         size_sigma_m: 0.02,
+        position_sigma_m: 0.0,
         movable,
         visible: step.is_multiple_of(2) || id != "blue_box",
         last_seen_step: step,
