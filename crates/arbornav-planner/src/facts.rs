@@ -39,6 +39,10 @@ fn compact<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
     num(*v).serialize(s)
 }
 
+fn compact_opt<S: serde::Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    v.map(num).serialize(s)
+}
+
 fn compact_arr<S: serde::Serializer, const N: usize>(
     v: &[f64; N],
     s: S,
@@ -74,18 +78,18 @@ pub struct RobotFacts {
     pub walk_m_s: f64,
     #[serde(serialize_with = "compact")]
     pub push_m_s: f64,
-    /// Heading, degrees counter-clockwise from east (+x).
-    #[serde(default, serialize_with = "compact")]
-    pub heading_deg: f64,
-    /// Objects are seen within this distance of the robot, metres...
-    #[serde(default, serialize_with = "compact")]
-    pub sensing_range_m: f64,
+    /// Prompts v2: heading, degrees counter-clockwise from east (+x).
+    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    pub heading_deg: Option<f64>,
+    /// Prompts v2: objects are seen within this distance of the robot, metres...
+    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    pub sensing_range_m: Option<f64>,
     /// ...and within this horizontal field of view centred on the heading, degrees.
-    #[serde(default, serialize_with = "compact")]
-    pub fov_deg: f64,
-    /// The narrowest gap the robot walks through, metres (twice its clearance radius).
-    #[serde(default, serialize_with = "compact")]
-    pub passes_gap_m: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    pub fov_deg: Option<f64>,
+    /// Prompts v2: the narrowest gap the robot walks through, metres (twice its clearance radius).
+    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    pub passes_gap_m: Option<f64>,
     /// Objects it could climb onto from where it stands now, without walking first (computed from the
     /// estimates).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -214,10 +218,10 @@ impl SceneFacts {
                 reach_m: cm(r.reach_m),
                 walk_m_s: cm(r.walk_speed_m_s),
                 push_m_s: cm(r.push_speed_m_s),
-                heading_deg: 0.0,
-                sensing_range_m: 0.0,
-                fov_deg: 0.0,
-                passes_gap_m: 0.0,
+                heading_deg: None,
+                sensing_range_m: None,
+                fov_deg: None,
+                passes_gap_m: None,
                 climbable_now: Vec::new(),
             },
             objects: {
@@ -265,10 +269,10 @@ impl SceneFacts {
     ) -> Self {
         let mut facts = Self::new(task, obs, learned);
         let r = &task.robot;
-        facts.robot.heading_deg = cm(obs.robot.yaw_rad.to_degrees()).round();
-        facts.robot.sensing_range_m = cm(r.sensing_range_m);
-        facts.robot.fov_deg = cm(r.fov_deg);
-        facts.robot.passes_gap_m = cm(2.0 * r.clearance_radius_m());
+        facts.robot.heading_deg = Some(cm(obs.robot.yaw_rad.to_degrees()).round());
+        facts.robot.sensing_range_m = Some(cm(r.sensing_range_m));
+        facts.robot.fov_deg = Some(cm(r.fov_deg));
+        facts.robot.passes_gap_m = Some(cm(2.0 * r.clearance_radius_m()));
         for o in &mut facts.objects {
             if let Some(p) = obs.objects.iter().find(|p| p.id == o.id) {
                 o.sigma_xy_m = cm(p.position_sigma_m);

@@ -1,20 +1,24 @@
-//! Prompt snapshots, one per role: the exact system message, facts block and answer schema the planner
-//! sends in the first calls of a scenario-1 episode (tree method, offline backend). A change to any prompt
-//! shows up here as a diff to review.
+//! Prompt snapshots, one per role and prompt version: the exact system message, facts block and answer
+//! schema the planner sends in the first calls of a scenario-1 episode (tree method, offline backend). A
+//! change to any prompt shows up here as a diff to review.
 
 #![allow(clippy::unwrap_used)]
 
 mod common;
 
-use arbornav_planner::{EpisodeEvent, LlmCallRecord, Method, OfflineModel, Planner, VecSink};
+use arbornav_planner::{
+    EpisodeEvent, LlmCallRecord, Method, OfflineModel, Planner, PromptVersion, VecSink,
+};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-async fn first_calls() -> BTreeMap<String, LlmCallRecord> {
+async fn first_calls(version: PromptVersion) -> BTreeMap<String, LlmCallRecord> {
     let planner = Planner::builder()
         .method(Method::Tree)
         .model(Arc::new(OfflineModel::new()))
         .seed(11)
+        .prompts(version)
+        .reasoning(version == PromptVersion::V2)
         .build()
         .unwrap();
     let mut env = common::s1();
@@ -50,17 +54,20 @@ fn render(c: &LlmCallRecord) -> String {
 
 #[tokio::test]
 async fn prompts_per_role() {
-    let calls = first_calls().await;
-    for role in ["proposer", "evaluator", "advisor", "arborist"] {
-        let c = calls.get(role).unwrap_or_else(|| panic!("no {role} call"));
-        insta::assert_snapshot!(role, render(c));
+    for version in PromptVersion::ALL {
+        let calls = first_calls(version).await;
+        for role in ["proposer", "evaluator", "advisor", "arborist"] {
+            let c = calls.get(role).unwrap_or_else(|| panic!("no {role} call"));
+            assert_eq!(c.request.prompt_version.as_deref(), Some(version.as_str()));
+            insta::assert_snapshot!(format!("{version}_{role}"), render(c));
+        }
     }
 }
 
 #[tokio::test]
 async fn requests_are_deterministic() {
-    let a = first_calls().await;
-    let b = first_calls().await;
+    let a = first_calls(PromptVersion::V2).await;
+    let b = first_calls(PromptVersion::V2).await;
     for (role, c) in &a {
         assert_eq!(c.request, b[role].request, "{role}");
         assert_eq!(
@@ -68,5 +75,20 @@ async fn requests_are_deterministic() {
             b[role].response.as_ref().unwrap().text,
             "{role}"
         );
+    }
+}
+
+/// docs/planner.md shows the v2 system messages whole: each role's text and the shared frame are there
+/// verbatim, so the page cannot drift from what a model is sent.
+#[test]
+fn the_docs_show_the_v2_system_prompts_verbatim() {
+    use arbornav_planner::LlmRole;
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/planner.md"))
+        .unwrap();
+    for role in LlmRole::ALL {
+        let prompt = role.system_prompt_for(PromptVersion::V2, true);
+        let (own, frame) = prompt.split_once("\n\nWORLD.").unwrap();
+        assert!(docs.contains(own), "docs/planner.md lacks the v2 {role} prompt");
+        assert!(docs.contains(&format!("WORLD.{frame}")), "docs/planner.md lacks the v2 frame");
     }
 }
