@@ -147,6 +147,7 @@ impl Environment for Dock {
                 size_m: Vec3::new(o.footprint.size().x, o.footprint.size().y, o.height_m),
                 position_m: Vec3::new(o.center().x, o.center().y, o.base_z_m),
                 size_sigma_m: 0.0,
+                position_sigma_m: 0.0,
                 movable: self
                     .learned
                     .get(&o.id)

@@ -79,16 +79,32 @@ pub struct RobotFacts {
     #[serde(serialize_with = "compact")]
     pub push_m_s: f64,
     /// Prompts v2: heading, degrees counter-clockwise from east (+x).
-    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "compact_opt"
+    )]
     pub heading_deg: Option<f64>,
     /// Prompts v2: objects are seen within this distance of the robot, metres...
-    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "compact_opt"
+    )]
     pub sensing_range_m: Option<f64>,
     /// ...and within this horizontal field of view centred on the heading, degrees.
-    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "compact_opt"
+    )]
     pub fov_deg: Option<f64>,
     /// Prompts v2: the narrowest gap the robot walks through, metres (twice its clearance radius).
-    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "compact_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "compact_opt"
+    )]
     pub passes_gap_m: Option<f64>,
     /// Objects it could climb onto from where it stands now, without walking first (computed from the
     /// estimates).

@@ -180,24 +180,30 @@ this box's top), walk_sides (sides the robot can walk to now without pushing any
 narrower than 1.2 m between facing footprints; the robot walks through gaps of at least robot.passes_gap_m. \
 robot.climbable_now lists what it could climb from where it stands. Everything is an estimate: sigma_xy_m \
 (position) and sigma_m (each size and the height) are one standard deviation, and estimates made from far away can \
-be off by more; they improve as the robot comes closer (revised objects). Keep a margin of about 2 sigma from a \
-limit. movable: unknown = never tried; a box becomes false after a push that did not move it. The robot sees \
-objects within robot.sensing_range_m and robot.fov_deg around its heading; an object not listed has not been seen, \
-and no step may name it (goal_seen false: the goal itself has not been seen yet). Numbers in the instruction are \
-nominal; the facts are what the robot measured.\n\nSKILLS (every step is checked against these rules on the \
-estimates before it runs).\n- walk_to target: walks a collision-free path on the robot's level, keeping its centre \
-robot.passes_gap_m/2 from every footprint. On top of an object it can only walk within that top (climbing down is \
-not a skill).\n- push_to object target: a movable box on the robot's level; the robot must be on the ground. The \
+be off by more, heights especially (an object seen from far can look several centimetres higher or lower than it \
+is); they improve as the robot comes closer (revised objects). Keep a margin of about 2 sigma from a limit, or see \
+a box from nearby before a climb that depends on its height. Estimated footprints may seem to touch or overlap by a \
+few centimetres: that is noise. movable: unknown = never tried; a box becomes false after a push that did not move it. The robot sees \
+objects within robot.sensing_range_m and robot.fov_deg around its heading, when each primitive ends (walls and \
+objects about as tall as the robot, robot.size_m[2], hide what is behind them); an object not listed has not been seen, and no step may name it \
+(goal_seen false: the goal itself has not been seen yet). An unseen object in the way of a push stops it: the step \
+fails and the object is then listed. To look at a part of the area, end a walk_to facing it. Numbers in the instruction are \
+nominal; the facts are what the robot measured.\n\nSKILLS (the robot carries these out in the real world, not on \
+the estimates: a step that looks possible on the estimates can still fail).\n- walk_to target: walks a collision-free path on the robot's level, keeping its centre \
+robot.passes_gap_m/2 from every footprint, and ends facing along the last leg of its path (a straight line from \
+where it starts when nothing is in the way). On top of an object it can only walk within that top (climbing down \
+is not a skill).\n- push_to object target: a movable box on the robot's level; the robot must be on the ground. The \
 robot walks by itself to the box's side opposite the push direction (that spot must be reachable; no walk_to is \
 needed first), then pushes the box straight to the target or, if that is blocked, L-shaped (along x then y, or y \
 then x); the box's swept footprint, the robot's path behind it and the final spot must be free and inside area_m. \
-The robot ends behind the box, against the direction of the last leg. Pushing an immovable box fails after \
+The robot ends behind the box, its centre robot.passes_gap_m/2 + {margin} m from the face it pushed, facing along \
+the last leg. Pushing an immovable box fails after \
 {attempt} s.\n- climb_onto object: does not walk first: the robot's centre must already be \
 within robot.reach_m of the object's footprint (dist_m); its top must be 0.02 m to robot.max_climb_m above the \
 robot's level (rise_m) and at least robot.size_m[1] wide in x and in y; walls cannot be climbed. The robot ends at \
 the centre of the top, on that level; from there it can climb onto a higher object whose footprint is within \
 robot.reach_m.\n- Targets: {{\"type\":\"beside\",\"object\":ID,\"side\":\"north|south|east|west\"}} or \
-{{\"type\":\"point\",\"x\":X,\"y\":Y}} inside area_m. walk_to beside O S: the robot's centre ends \
+{{\"type\":\"point\",\"x\":X,\"y\":Y}} inside area_m (points are rounded to {grid} m). walk_to beside O S: the robot's centre ends \
 robot.passes_gap_m/2 + {margin} m out from O's S face, centred on it. push_to beside O S: the box ends touching O's \
 S face ({gap} m gap), centred on it.\n- Budget: every executed primitive, failed or not, uses one of the episode's \
 remaining steps (max_steps or steps_left in the facts). A failed primitive leaves the robot and the boxes where they were (with physical skills, nearly so).\n\nANSWER with \
@@ -205,6 +211,7 @@ the JSON object only. If the answer schema has a _reasoning field, write your re
 numbers that decide.",
         attempt = PUSH_ATTEMPT_S,
         margin = BESIDE_MARGIN_M,
+        grid = arbornav_core::TARGET_GRID_M,
         gap = PUSH_GAP_M,
     )
 }

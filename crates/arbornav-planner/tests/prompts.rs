@@ -83,12 +83,21 @@ async fn requests_are_deterministic() {
 #[test]
 fn the_docs_show_the_v2_system_prompts_verbatim() {
     use arbornav_planner::LlmRole;
-    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/planner.md"))
-        .unwrap();
+    let docs = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/planner.md"
+    ))
+    .unwrap();
     for role in LlmRole::ALL {
         let prompt = role.system_prompt_for(PromptVersion::V2, true);
         let (own, frame) = prompt.split_once("\n\nWORLD.").unwrap();
-        assert!(docs.contains(own), "docs/planner.md lacks the v2 {role} prompt");
-        assert!(docs.contains(&format!("WORLD.{frame}")), "docs/planner.md lacks the v2 frame");
+        assert!(
+            docs.contains(own),
+            "docs/planner.md lacks the v2 {role} prompt"
+        );
+        assert!(
+            docs.contains(&format!("WORLD.{frame}")),
+            "docs/planner.md lacks the v2 frame"
+        );
     }
 }
