@@ -44,7 +44,7 @@ mod planner;
 mod roles;
 mod tree;
 
-pub use error::PlannerError;
+pub use error::{PlannerError, Spent};
 pub use events::*;
 pub use facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ObjectFacts,

@@ -329,7 +329,15 @@ impl Planner {
             seed: self.config.seed,
             backend: self.model.info(),
         });
-        let end_reason = ep.run(env).await?;
+        let end_reason = match ep.run(env).await {
+            Ok(reason) => reason,
+            Err(error) => {
+                return Err(PlannerError::Aborted {
+                    error: Box::new(error),
+                    spent: ep.spent(),
+                });
+            }
+        };
         let success = env.goal_reached() && ep.executed <= ep.task.max_primitives;
         // Unavailable: calls kept failing, or the planner gave up while its last calls were failing.
         let gave_up_on_failures = !success && ep.model_failures_in_a_row > 0;
@@ -338,7 +346,11 @@ impl Planner {
             .take()
             .or_else(|| ep.last_model_failure.take().filter(|_| gave_up_on_failures))
         {
-            return Err(PlannerError::ModelUnavailable { role, error });
+            return Err(PlannerError::ModelUnavailable {
+                role,
+                error,
+                spent: ep.spent(),
+            });
         }
         let summary = EpisodeSummary {
             scenario: ep.task.name.clone(),
@@ -445,6 +457,13 @@ impl Episode<'_, '_> {
         &self.planner.config
     }
 
+    fn spent(&self) -> crate::Spent {
+        crate::Spent {
+            cost_usd: self.cost_usd,
+            roles: self.roles.clone(),
+        }
+    }
+
     fn emit(&mut self, event: EpisodeEvent) {
         self.sink.on_event(&TimedEvent {
             time_s: self.time_s,
@@ -513,6 +532,11 @@ impl Episode<'_, '_> {
             stalls += 1;
         }
         loop {
+            // Once the model is unavailable no call can help: end now rather than after the episode's
+            // remaining calls have failed too (each one a full round of the client's retries).
+            if self.model_failure.is_some() {
+                return Ok("the language model is unavailable".into());
+            }
             if env.goal_reached() {
                 return Ok("goal reached".into());
             }
@@ -844,6 +868,9 @@ impl Episode<'_, '_> {
         let mut best = None;
         let mut all_rejected = Vec::new();
         for attempt in 0..=self.cfg().max_repairs {
+            if self.model_failure.is_some() {
+                break;
+            }
             let request = self.request(role, messages.clone(), schema.clone());
             let planner = self.planner;
             let result = planner.model.complete(&request).await;
@@ -975,6 +1002,9 @@ impl Episode<'_, '_> {
                 complete,
             }
         };
+        if self.model_failure.is_some() {
+            return Vec::new();
+        }
         if self.cfg().proposal_mode == ProposalMode::Parallel && k > 1 {
             let text = to_json(&facts(1));
             let requests: Vec<ChatRequest> = (0..k)
