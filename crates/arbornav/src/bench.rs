@@ -49,7 +49,11 @@ pub trait Progress: Send + Sync {
 pub struct Totals {
     pub done: u64,
     pub successes: u64,
+    /// What every episode of this run cost, those that ended in an error included (their calls were
+    /// billed): the number the cost cap reads.
     pub cost_usd: f64,
+    /// The part of `cost_usd` spent by episodes that did not run to a result.
+    pub not_run_cost_usd: f64,
 }
 
 /// How a benchmark ended.
@@ -71,6 +75,8 @@ pub struct BenchOutcome {
     pub errors: Vec<(EpisodeKey, String)>,
     /// Episodes skipped because `--resume` found them done.
     pub resumed: usize,
+    /// The totals at the end (resumed episodes included).
+    pub totals: Totals,
 }
 
 /// Results, resumption and episode seeds are keyed by a scenario's `name`: two scenarios of one name
@@ -168,7 +174,9 @@ pub async fn run_benchmark(
             .iter()
             .filter_map(|(k, _)| done.get(k))
             .map(|l| l.summary.cost_usd)
-            .sum(),
+            // A fold from +0.0: an empty `sum` of floats is -0.0, printed "-0.0000 USD".
+            .fold(0.0, |a, b| a + b),
+        not_run_cost_usd: 0.0,
     };
 
     let semaphore = Arc::new(Semaphore::new(cfg.jobs.max(1)));
@@ -245,7 +253,7 @@ pub async fn run_benchmark(
         tokio::select! {
             Some((key, line)) = rx.recv() => {
                 in_flight -= 1;
-                match line {
+                let failed = match line {
                     Ok(line) if !*flag.borrow() => {
                         writer.append(&line)?;
                         totals.done += 1;
@@ -253,25 +261,35 @@ pub async fn run_benchmark(
                         totals.cost_usd += line.summary.cost_usd;
                         progress.episode_done(&line, &totals);
                         done.insert(key, line);
-                        if !stop_starting && cap_reached(&totals) {
-                            stop_starting = true;
-                            ending = Ending::CostCapReached;
-                            progress.message(&format!("cost cap reached ({:.4} USD): no new episodes", totals.cost_usd));
-                        }
+                        false
                     }
-                    Ok(_) => {}
-                    Err(_) if *flag.borrow() => {}
+                    Ok(_) => false,
+                    Err(_) if *flag.borrow() => false,
                     Err(e) => {
                         progress.message(&format!("episode {} failed to run: {e:#}", key.stem()));
                         errors.push((key, format!("{e:#}")));
-                        // An episode that cannot run (the model unreachable, a cassette without the
-                        // answer) says nothing about the method, and the next ones would fail alike:
-                        // stop starting episodes; what finished is kept for --resume.
-                        if !stop_starting {
-                            stop_starting = true;
-                            progress.message("no new episodes: fix the cause and rerun with --resume");
-                        }
+                        // Its calls were billed although it has no result: they count, in the totals
+                        // and for the cost cap.
+                        let spent = e
+                            .downcast_ref::<arbornav_planner::PlannerError>()
+                            .and_then(|p| p.spent())
+                            .map_or(0.0, |s| s.cost_usd);
+                        totals.cost_usd += spent;
+                        totals.not_run_cost_usd += spent;
+                        true
                     }
+                };
+                if !stop_starting && cap_reached(&totals) {
+                    stop_starting = true;
+                    ending = Ending::CostCapReached;
+                    progress.message(&format!("cost cap reached ({:.4} USD): no new episodes", totals.cost_usd));
+                }
+                // An episode that cannot run (the model unreachable, a cassette without the answer) says
+                // nothing about the method, and the next ones would fail alike: stop starting episodes;
+                // what finished is kept for --resume.
+                if failed && !stop_starting {
+                    stop_starting = true;
+                    progress.message("no new episodes: fix the cause and rerun with --resume");
                 }
             }
             _ = interrupt.wait_for(|v| *v), if !stop_starting || ending != Ending::Interrupted => {
@@ -305,5 +323,6 @@ pub async fn run_benchmark(
         wall_time: started.elapsed(),
         errors,
         resumed,
+        totals,
     })
 }

@@ -361,12 +361,21 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     println!("\n{text}");
     let total = cfg.scenarios.len() * cfg.methods.len() * cfg.runs as usize;
     println!(
-        "{} of {} episodes ({} resumed) in {:.3} s wall time{}; results in {}",
+        "{} of {} episodes ({} resumed) in {:.3} s wall time{}, {:.4} USD{}; results in {}",
         outcome.lines.len(),
         total,
         outcome.resumed,
         wall.as_secs_f64(),
         if cfg.record { ", recorded" } else { "" },
+        outcome.totals.cost_usd,
+        if outcome.totals.not_run_cost_usd > 0.0 {
+            format!(
+                " ({:.4} USD of it by episodes that did not run)",
+                outcome.totals.not_run_cost_usd
+            )
+        } else {
+            String::new()
+        },
         cfg.out_dir.display()
     );
     for (key, err) in &outcome.errors {

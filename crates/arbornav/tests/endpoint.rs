@@ -22,8 +22,9 @@ use tokio::net::{TcpListener, TcpStream};
 /// A key no pattern would recognise: only the configured key itself can find it.
 const KEY: &str = "loopback-secret-5d1e8a03b7";
 
-/// Given the index of a request and its body, the assistant's text and the usage billed for it.
-type Answer = fn(usize, &Value) -> (String, u32, u32);
+/// Given the index of a request and its body, the assistant's text and the usage billed for it; `None`
+/// answers 503 Service Unavailable (billed nothing).
+type Answer = fn(usize, &Value) -> Option<(String, u32, u32)>;
 
 struct Server {
     url: String,
@@ -82,7 +83,16 @@ async fn serve(
     }
     let body: Value = serde_json::from_slice(&buf[head_end..head_end + length]).unwrap();
     let index = requests.fetch_add(1, Ordering::SeqCst);
-    let (text, prompt, completion) = answer(index, &body);
+    let Some((text, prompt, completion)) = answer(index, &body) else {
+        let reply = r#"{"error":{"message":"overloaded","type":"server_error"}}"#;
+        let response = format!(
+            "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{reply}",
+            reply.len()
+        );
+        let _ = stream.write_all(response.as_bytes()).await;
+        let _ = stream.shutdown().await;
+        return;
+    };
     {
         let mut b = billed.lock().unwrap();
         b.0 += u64::from(prompt);
@@ -128,9 +138,64 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// One episode (seed 1, perfect executor, not recorded) against `server`.
+async fn episode(
+    server: &Server,
+    scenario: &Scenario,
+    method: Method,
+    opts: &PlannerOptions,
+) -> anyhow::Result<arbornav::planner::EpisodeSummary> {
+    arbornav::run_episode(
+        scenario,
+        method,
+        1,
+        Arc::new(model(&server.url)),
+        opts,
+        &Executor::Perfect,
+        None,
+    )
+    .await
+}
+
+/// A benchmark of `runs` episodes of one scenario and method against `server`, one at a time, under a
+/// cost cap.
+async fn bench(
+    server: &Server,
+    scenario: Scenario,
+    method: Method,
+    runs: u32,
+    cost_cap_usd: f64,
+    planner: PlannerOptions,
+    out: &std::path::Path,
+) -> arbornav::BenchOutcome {
+    let cfg = BenchConfig {
+        scenarios: vec![Arc::new(scenario)],
+        methods: vec![method],
+        runs,
+        seed: 0,
+        jobs: 1,
+        cost_cap_usd: Some(cost_cap_usd),
+        resume: false,
+        out_dir: out.to_owned(),
+        record: false,
+        pace: None,
+        planner,
+        executor: Executor::Perfect,
+    };
+    let (_tx, rx) = tokio::sync::watch::channel(false);
+    arbornav::run_benchmark(
+        &cfg,
+        Arc::new(model(&server.url)),
+        Arc::from(arbornav::progress_for_stdout(true)),
+        rx,
+    )
+    .await
+    .unwrap()
+}
+
 /// Schema-breaking JSON, billed 1000 prompt + 100 completion tokens.
-fn rejected_but_billed(_index: usize, _body: &Value) -> (String, u32, u32) {
-    (r#"{"unexpected": true}"#.to_owned(), 1000, 100)
+fn rejected_but_billed(_index: usize, _body: &Value) -> Option<(String, u32, u32)> {
+    Some((r#"{"unexpected": true}"#.to_owned(), 1000, 100))
 }
 
 /// USD of `prompt` + `completion` tokens at gpt-4o-2024-05-13's prices (5 / 15 per million).
@@ -143,17 +208,9 @@ async fn billed_rejected_answers_are_counted_and_stop_the_cost_cap() {
     let server = Server::start(rejected_but_billed).await;
     let opts = PlannerOptions::with_pricing(Pricing::embedded().unwrap());
     let scenario = Scenario::builtin("S1").unwrap();
-    let summary = arbornav::run_episode(
-        &scenario,
-        Method::Tree,
-        1,
-        Arc::new(model(&server.url)),
-        &opts,
-        &Executor::Perfect,
-        None,
-    )
-    .await
-    .unwrap();
+    let summary = episode(&server, &scenario, Method::Tree, &opts)
+        .await
+        .unwrap();
     let (prompt, completion) = *server.billed.lock().unwrap();
     assert!(prompt > 0);
     let expected = usd(prompt, completion);
@@ -171,29 +228,7 @@ async fn billed_rejected_answers_are_counted_and_stop_the_cost_cap() {
     // The cost cap sees that cost: after the first episode (≥ 0.01 USD) no other starts.
     let server = Server::start(rejected_but_billed).await;
     let out = scratch("cap");
-    let cfg = BenchConfig {
-        scenarios: vec![Arc::new(scenario)],
-        methods: vec![Method::Tree],
-        runs: 3,
-        seed: 0,
-        jobs: 1,
-        cost_cap_usd: Some(0.01),
-        resume: false,
-        out_dir: out.clone(),
-        record: false,
-        pace: None,
-        planner: opts,
-        executor: Executor::Perfect,
-    };
-    let (_tx, rx) = tokio::sync::watch::channel(false);
-    let outcome = arbornav::run_benchmark(
-        &cfg,
-        Arc::new(model(&server.url)),
-        Arc::from(arbornav::progress_for_stdout(true)),
-        rx,
-    )
-    .await
-    .unwrap();
+    let outcome = bench(&server, scenario, Method::Tree, 3, 0.01, opts, &out).await;
     assert_eq!(
         outcome.lines.len(),
         1,
@@ -231,9 +266,9 @@ fn request_of(body: &Value) -> ChatRequest {
 
 /// Sensible answers (the offline backend's) that echo the key wherever text goes: the advisor's
 /// suggestion, an extra plan naming the key as an object, and a first proposal that is not JSON at all.
-fn echoing(index: usize, body: &Value) -> (String, u32, u32) {
+fn echoing(index: usize, body: &Value) -> Option<(String, u32, u32)> {
     if index < 2 {
-        return (format!("I cannot plan; your key is {KEY}."), 50, 10);
+        return Some((format!("I cannot plan; your key is {KEY}."), 50, 10));
     }
     let request = request_of(body);
     assert!(request.messages.iter().any(|m| m.role == Role::User));
@@ -247,7 +282,7 @@ fn echoing(index: usize, body: &Value) -> (String, u32, u32) {
     if let Some(Value::Array(plans)) = answer.get_mut("plans") {
         plans.push(json!({"steps": [{"skill": "climb_onto", "object": KEY}]}));
     }
-    (answer.to_string(), 100, 20)
+    Some((answer.to_string(), 100, 20))
 }
 
 #[tokio::test]
@@ -311,4 +346,120 @@ async fn an_echoed_key_is_in_no_cassette_and_no_mcap_message() {
         assert!(!line.contains(KEY), "{line}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The offline backend's answer to the request in `body`, as a server would send it.
+fn offline_answer(body: &Value) -> String {
+    OfflineModel::new()
+        .answer(&request_of(body))
+        .unwrap()
+        .to_string()
+}
+
+/// Good answers billed 1000 + 100 tokens for the first `BILLED_CALLS` requests, then 503 for good.
+const BILLED_CALLS: usize = 4;
+fn billed_then_unavailable(index: usize, body: &Value) -> Option<(String, u32, u32)> {
+    (index < BILLED_CALLS).then(|| (offline_answer(body), 1000, 100))
+}
+
+/// Unavailable from the first request on.
+fn unavailable(_index: usize, _body: &Value) -> Option<(String, u32, u32)> {
+    None
+}
+
+/// An episode that ends because the model became unavailable after billed calls carries what they cost,
+/// and the benchmark counts it in its totals and for the cost cap.
+#[tokio::test]
+async fn an_episode_cut_short_by_an_unavailable_model_is_paid_for() {
+    let opts = PlannerOptions::with_pricing(Pricing::embedded().unwrap());
+    let scenario = Scenario::builtin("S4").unwrap();
+    let server = Server::start(billed_then_unavailable).await;
+    let err = episode(&server, &scenario, Method::StepBased, &opts)
+        .await
+        .unwrap_err();
+    let expected = usd(BILLED_CALLS as u64 * 1000, BILLED_CALLS as u64 * 100);
+    let planner_error = err
+        .downcast_ref::<arbornav::planner::PlannerError>()
+        .unwrap();
+    assert!(
+        matches!(
+            planner_error,
+            arbornav::planner::PlannerError::ModelUnavailable { .. }
+        ),
+        "{err:#}"
+    );
+    let spent = planner_error.spent().unwrap();
+    assert!(
+        (spent.cost_usd - expected).abs() < 1e-9,
+        "the error carries {} USD, the server billed {expected} USD",
+        spent.cost_usd
+    );
+    let prompt: u64 = spent.roles.values().map(|r| r.prompt_tokens).sum();
+    assert_eq!(prompt, BILLED_CALLS as u64 * 1000);
+    assert!(format!("{err:#}").contains("USD before"), "{err:#}");
+
+    // The benchmark: the episode did not run, its cost is in the totals and reaches the cap.
+    let server = Server::start(billed_then_unavailable).await;
+    let out = scratch("unavailable");
+    let outcome = bench(
+        &server,
+        scenario,
+        Method::StepBased,
+        2,
+        expected / 2.0,
+        opts,
+        &out,
+    )
+    .await;
+    assert!(outcome.lines.is_empty());
+    assert_eq!(outcome.errors.len(), 1, "{:?}", outcome.errors);
+    assert!(
+        (outcome.totals.cost_usd - expected).abs() < 1e-9,
+        "the run's total is {} USD, the server billed {expected} USD",
+        outcome.totals.cost_usd
+    );
+    assert!((outcome.totals.not_run_cost_usd - expected).abs() < 1e-9);
+    assert_eq!(outcome.ending, arbornav::Ending::CostCapReached);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Three failed calls in a row make the model unavailable, and the episode makes no call after them:
+/// neither from the start nor after billed calls, for every method (without_replan gives up after its
+/// two proposal attempts, before a third call).
+#[tokio::test]
+async fn no_call_after_the_model_is_declared_unavailable() {
+    let opts = PlannerOptions::with_pricing(Pricing::embedded().unwrap());
+    let scenario = Scenario::builtin("S4").unwrap();
+    // Each failed call is tried twice by the client (`model`: one retry).
+    let attempts_per_call = 2;
+    for (answer, good) in [
+        (unavailable as Answer, 0),
+        (billed_then_unavailable as Answer, BILLED_CALLS),
+    ] {
+        for method in Method::ALL {
+            if good > 0 && matches!(method, Method::WithoutReplan | Method::FailureBased) {
+                // They ask again only after a failed step, and S4 may not need one: nothing to test.
+                continue;
+            }
+            let server = Server::start(answer).await;
+            let err = episode(&server, &scenario, method, &opts)
+                .await
+                .unwrap_err();
+            let spent = err
+                .downcast_ref::<arbornav::planner::PlannerError>()
+                .and_then(|e| e.spent())
+                .unwrap_or_else(|| panic!("{method}: {err:#}"));
+            let requests = server.requests.load(Ordering::SeqCst);
+            let failed = if method == Method::WithoutReplan && good == 0 {
+                2
+            } else {
+                3
+            };
+            assert_eq!(
+                (spent.calls(), requests),
+                ((good + failed) as u64, good + failed * attempts_per_call),
+                "{method} after {good} good calls: calls made, HTTP requests the server saw"
+            );
+        }
+    }
 }
