@@ -8,7 +8,8 @@
 //!   definition shared by training, loading and execution.
 //! - [`train::SkillVecEnv`]: randomized scenes of one skill, many at once, for a PPO trainer.
 //! - [`Policy`] / [`PolicySet`]: an ONNX graph and its JSON sidecar (`docs/policies.md`), checked at load
-//!   time; [`PolicySet::builtin`] loads the committed `policies/`.
+//!   time; [`PolicySet::builtin`] loads the committed `policies/`, built into the binary (or the folder
+//!   named by `ARBORNAV_POLICIES`).
 //! - [`PhysicsEnv`]: the physics executor, an [`arbornav_core::Environment`] like the perfect controller,
 //!   whose primitives are run closed loop by the policies and fail for physical reasons (`docs/robot.md`).
 //!
@@ -40,7 +41,8 @@ pub mod train;
 pub use error::SkillError;
 pub use executor::{PhysicsConfig, PhysicsEnv};
 pub use policy::{
-    ActionSpec, Evaluation, ObservationSpec, Policy, PolicySet, SIDECAR_FORMAT, Sidecar,
+    ActionSpec, EMBEDDED_POLICIES, Evaluation, ObservationSpec, Policy, PolicySet, SIDECAR_FORMAT,
+    Sidecar,
 };
 pub use skill::{
     ACTION_NAMES, ACTION_SCALE, CLIMB_INSET_M, CONTROL_HZ, PHYSICS_HZ, PUSH_REST_M_S,

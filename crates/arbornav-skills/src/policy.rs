@@ -302,6 +302,33 @@ fn parse_sidecar(text: &str, path: &Path, skill: SkillKind) -> Result<Sidecar, S
     Ok(s)
 }
 
+/// Where the embedded policies say they come from (their [`Policy::origin`] lies below it).
+pub const EMBEDDED_POLICIES: &str = "embedded:policies";
+
+/// The committed `policies/` of the repository, built into the binary (as the scenarios are), so that a
+/// copied or installed binary runs the physics executor wherever it is: (skill, sidecar, graph file name,
+/// graph bytes). Cargo rebuilds the crate when one of these files changes.
+const EMBEDDED: [(SkillKind, &str, &str, &[u8]); 3] = [
+    (
+        SkillKind::WalkTo,
+        include_str!("../../../policies/walk_to.json"),
+        "walk_to.onnx",
+        include_bytes!("../../../policies/walk_to.onnx"),
+    ),
+    (
+        SkillKind::PushTo,
+        include_str!("../../../policies/push_to.json"),
+        "push_to.onnx",
+        include_bytes!("../../../policies/push_to.onnx"),
+    ),
+    (
+        SkillKind::ClimbOnto,
+        include_str!("../../../policies/climb_onto.json"),
+        "climb_onto.onnx",
+        include_bytes!("../../../policies/climb_onto.onnx"),
+    ),
+];
+
 /// The three skill policies the physics executor runs.
 #[derive(Clone, Debug)]
 pub struct PolicySet {
@@ -320,14 +347,49 @@ impl PolicySet {
         })
     }
 
-    /// The committed policies (`policies/` of the repository), or those of the folder named by the
-    /// `ARBORNAV_POLICIES` environment variable.
-    pub fn builtin() -> Result<Arc<PolicySet>, SkillError> {
-        let dir = match std::env::var_os("ARBORNAV_POLICIES") {
-            Some(d) => PathBuf::from(d),
-            None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../policies"),
+    /// The committed policies as built into the binary (checked like files on disk).
+    pub fn embedded() -> Result<Self, SkillError> {
+        let load = |skill: SkillKind| {
+            let Some((_, sidecar, graph_name, graph)) = EMBEDDED.iter().find(|(s, ..)| *s == skill)
+            else {
+                return Err(SkillError::policy(
+                    Path::new(EMBEDDED_POLICIES),
+                    format!("no embedded {} policy", skill.as_str()),
+                ));
+            };
+            let dir = Path::new(EMBEDDED_POLICIES);
+            let sidecar_path = dir.join(format!("{}.json", skill.as_str()));
+            let parsed = parse_sidecar(sidecar, &sidecar_path, skill)?;
+            if parsed.onnx != *graph_name {
+                return Err(SkillError::policy(
+                    &sidecar_path,
+                    format!(
+                        "names the graph `{}`, but `{graph_name}` is the one embedded",
+                        parsed.onnx
+                    ),
+                ));
+            }
+            Policy::from_parts(parsed, graph, dir.join(graph_name))
         };
-        Ok(Arc::new(Self::load_dir(&dir)?))
+        Ok(Self {
+            walk_to: load(SkillKind::WalkTo)?,
+            push_to: load(SkillKind::PushTo)?,
+            climb_onto: load(SkillKind::ClimbOnto)?,
+        })
+    }
+
+    /// The policies of the folder named by the `ARBORNAV_POLICIES` environment variable when it is set,
+    /// else the committed ones built into the binary ([`PolicySet::embedded`]).
+    pub fn builtin() -> Result<Arc<PolicySet>, SkillError> {
+        Ok(Arc::new(match std::env::var_os("ARBORNAV_POLICIES") {
+            Some(dir) => Self::load_dir(&PathBuf::from(dir))?,
+            None => Self::embedded()?,
+        }))
+    }
+
+    /// Where the policies were loaded from: a folder, or [`EMBEDDED_POLICIES`].
+    pub fn source(&self) -> &Path {
+        self.walk_to.origin().parent().unwrap_or(Path::new(""))
     }
 
     /// The policy of a skill.

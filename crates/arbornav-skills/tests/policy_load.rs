@@ -38,6 +38,22 @@ fn the_committed_policies_load_and_act() {
     }
 }
 
+/// The policies built into the binary are the committed files, byte for byte, and say where they are from.
+#[test]
+fn the_embedded_policies_are_the_committed_files() {
+    let embedded = PolicySet::embedded().expect("embedded policies load");
+    let files = PolicySet::load_dir(&committed()).expect("committed policies load");
+    assert_eq!(
+        embedded.source(),
+        Path::new(arbornav_skills::EMBEDDED_POLICIES)
+    );
+    assert_eq!(files.source(), committed());
+    for skill in SkillKind::ALL {
+        assert_eq!(embedded.get(skill).digest(), files.get(skill).digest());
+        assert_eq!(embedded.get(skill).sidecar(), files.get(skill).sidecar());
+    }
+}
+
 #[test]
 fn a_graph_of_the_wrong_input_size_names_the_file_and_the_shape() {
     // push_to's sidecar pointing at the walk_to graph: the graph takes [1, 24], push_to observes [1, 12].

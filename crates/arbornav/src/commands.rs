@@ -100,8 +100,12 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     let opts = planner_options(&args.planner, &args.model)?;
     let model = build_model(&args.model)?;
     let executor = arbornav::Executor::load(args.executor)?;
-    let planner = opts.planner(method, args.seed, model.clone())?;
-    let meta = arbornav::recording_meta(&scenario, &planner, &model.info(), executor.kind());
+    if let Some(source) = executor.policy_source() {
+        eprintln!("skill policies: {source}");
+    }
+    // The episode as `bench` runs it: the same planner, environment and recording metadata.
+    let episode = arbornav::EpisodeRun::new(&scenario, method, args.seed, model, &opts, &executor)?;
+    let meta = episode.meta().clone();
     // The live view serves what is recorded: to the --record file, or to a temporary one.
     let server = match &args.live {
         Some(addr) => {
@@ -145,10 +149,9 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()?;
-    let mut env = executor.environment(&scenario, args.seed);
     let result = rt.block_on(async {
         tokio::select! {
-            r = planner.run_episode(env.as_mut(), &mut sink) => Some(r),
+            r = episode.run(&mut sink) => Some(r),
             _ = tokio::signal::ctrl_c() => None,
         }
     });

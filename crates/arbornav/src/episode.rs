@@ -90,6 +90,21 @@ impl Executor {
         }
     }
 
+    /// Where the physics executor's policies come from, for a line on the terminal (`None` for the
+    /// perfect controller, which runs none).
+    pub fn policy_source(&self) -> Option<String> {
+        match self {
+            Executor::Perfect => None,
+            Executor::Physics(p) if p.source() == Path::new(arbornav_skills::EMBEDDED_POLICIES) => {
+                Some(format!(
+                    "{} (the committed policies/, built into the binary; ARBORNAV_POLICIES=DIR loads others)",
+                    arbornav_skills::EMBEDDED_POLICIES
+                ))
+            }
+            Executor::Physics(p) => Some(format!("{} (ARBORNAV_POLICIES)", p.source().display())),
+        }
+    }
+
     pub fn kind(&self) -> ExecutorKind {
         match self {
             Executor::Perfect => ExecutorKind::Perfect,
@@ -172,6 +187,54 @@ impl PlannerOptions {
     }
 }
 
+/// One episode set up the way every command runs it (`bench`, `run`, the library's [`run_episode`]): its
+/// planner, a fresh environment of the executor, and the metadata its recording carries (the executor
+/// and, for physics, the digests of the policies that ran the skills).
+pub struct EpisodeRun {
+    planner: Planner,
+    env: Box<dyn Environment + Send>,
+    meta: RecordingMeta,
+}
+
+impl EpisodeRun {
+    /// Builds the planner for `method` and `seed` and the executor's environment of `scenario`.
+    pub fn new(
+        scenario: &Scenario,
+        method: Method,
+        seed: u64,
+        model: Arc<dyn ChatModel>,
+        opts: &PlannerOptions,
+        executor: &Executor,
+    ) -> Result<Self> {
+        let info = model.info();
+        let planner = opts.planner(method, seed, model)?;
+        let meta = recording_meta(scenario, &planner, &info, executor);
+        Ok(Self {
+            planner,
+            env: executor.environment(scenario, seed),
+            meta,
+        })
+    }
+
+    /// The metadata of this episode's recording.
+    pub fn meta(&self) -> &RecordingMeta {
+        &self.meta
+    }
+
+    pub fn planner(&self) -> &Planner {
+        &self.planner
+    }
+
+    /// Runs the episode, streaming its events into `sink` (a recorder made with [`EpisodeRun::meta`], a
+    /// printer, or both).
+    pub async fn run(
+        mut self,
+        sink: &mut dyn EventSink,
+    ) -> Result<EpisodeSummary, arbornav_planner::PlannerError> {
+        self.planner.run_episode(self.env.as_mut(), sink).await
+    }
+}
+
 /// Runs one episode of `scenario` with `method` and `seed` in `executor`'s environment, recording it to
 /// `mcap` when given. A stale recording at that path (left by an interrupted run) is replaced.
 pub async fn run_episode(
@@ -183,28 +246,16 @@ pub async fn run_episode(
     executor: &Executor,
     mcap: Option<&Path>,
 ) -> Result<EpisodeSummary> {
-    let planner = opts.planner(method, seed, model.clone())?;
-    let mut env = executor.environment(scenario, seed);
-    let env = env.as_mut();
+    let episode = EpisodeRun::new(scenario, method, seed, model, opts, executor)?;
     match mcap {
-        None => Ok(planner.run_episode(env, &mut NullSink).await?),
+        None => Ok(episode.run(&mut NullSink).await?),
         Some(path) => {
             if path.exists() {
                 std::fs::remove_file(path)
                     .with_context(|| format!("cannot replace {}", path.display()))?;
             }
-            let mut meta = recording_meta(scenario, &planner, &model.info(), executor.kind());
-            if let Executor::Physics(policies) = executor {
-                // Which policy files ran the skills: a rerun with other files would diverge.
-                for skill in arbornav_core::SkillKind::ALL {
-                    let p = policies.get(skill);
-                    meta = meta.with_version(format!("policy/{}", skill.as_str()), p.digest());
-                }
-            }
-            let mut recorder = McapRecorder::create(path, &meta)?;
-            let result = planner
-                .run_episode(env, &mut recorder as &mut dyn EventSink)
-                .await;
+            let mut recorder = McapRecorder::create(path, episode.meta())?;
+            let result = episode.run(&mut recorder as &mut dyn EventSink).await;
             let stats = recorder.finish();
             let summary = result?;
             stats.with_context(|| format!("recording {} failed", path.display()))?;
@@ -213,12 +264,14 @@ pub async fn run_episode(
     }
 }
 
-/// The metadata of a recording of an episode of `scenario` run by `planner` with `executor`.
+/// The metadata of a recording of an episode of `scenario` run by `planner` with `executor`: for the
+/// physics executor with the digest of every policy that ran the skills (a rerun with other files would
+/// diverge).
 pub fn recording_meta(
     scenario: &Scenario,
     planner: &Planner,
     info: &BackendInfo,
-    executor: ExecutorKind,
+    executor: &Executor,
 ) -> RecordingMeta {
     let config = planner.config();
     // Built-in scenarios have an origin like `builtin:S1`, which is no file name.
@@ -227,10 +280,16 @@ pub fn recording_meta(
         .map(|f| f.to_string_lossy().into_owned())
         .filter(|f| f.ends_with(".toml"))
         .unwrap_or_else(|| format!("{}.toml", scenario.name));
-    let meta = RecordingMeta::new(scenario.name.clone(), config.method, config.seed, info)
+    let mut meta = RecordingMeta::new(scenario.name.clone(), config.method, config.seed, info)
         .with_scenario_file(file_name, scenario.source_text())
         .with_version("arbornav", env!("CARGO_PKG_VERSION"))
-        .with_executor(executor.as_str());
+        .with_executor(executor.kind().as_str());
+    if let Executor::Physics(policies) = executor {
+        for skill in arbornav_core::SkillKind::ALL {
+            let p = policies.get(skill);
+            meta = meta.with_version(format!("policy/{}", skill.as_str()), p.digest());
+        }
+    }
     match serde_json::to_string(config) {
         Ok(json) => meta.with_planner_config(json),
         Err(_) => meta,

@@ -318,6 +318,9 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     let model = build_model(&args.model)?;
     // Loaded once for the whole run; every episode builds its own environment from it.
     let executor = Executor::load(args.executor)?;
+    if let Some(source) = executor.policy_source() {
+        eprintln!("skill policies: {source}");
+    }
     let cfg = BenchConfig {
         scenarios,
         methods,

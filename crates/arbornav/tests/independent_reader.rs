@@ -67,7 +67,7 @@ async fn official_reader_decodes_real_episodes_with_the_traced_counts() {
                 &scenario,
                 &planner,
                 &model.info(),
-                arbornav::ExecutorKind::Perfect,
+                &arbornav::Executor::Perfect,
             ),
         )
         .unwrap();

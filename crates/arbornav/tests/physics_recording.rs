@@ -182,3 +182,47 @@ async fn a_physics_episode_records_its_motion_at_30_hz_or_more_and_reruns_the_sa
     assert!(wrong.contains("physics executor"), "{wrong}");
     let _ = std::fs::remove_file(&path);
 }
+
+/// `run --record` writes the recording `bench --record` writes: with the executor and the digest of each
+/// policy that ran the skills (run shares bench's episode runner).
+#[test]
+fn run_records_the_policy_digests_as_bench_does() {
+    let dir = tempfile::Builder::new()
+        .prefix("arbornav-run-record-")
+        .tempdir()
+        .unwrap();
+    let file = dir.path().join("run.mcap");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_arbornav"))
+        .args([
+            "run",
+            "--executor",
+            "physics",
+            "--scenario",
+            "S1",
+            "--seed",
+            "3",
+        ])
+        .arg("--record")
+        .arg(&file)
+        .env_remove("ARBORNAV_POLICIES")
+        .output()
+        .unwrap();
+    // 0: the goal reached, 2: not reached; either way the episode ran and was recorded.
+    assert!(
+        matches!(out.status.code(), Some(0 | 2)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = arbornav::record::read_episode(&file).unwrap();
+    assert_eq!(rec.meta.executor, "physics");
+    let policies = arbornav::skills::PolicySet::embedded().unwrap();
+    for skill in arbornav::core::SkillKind::ALL {
+        let key = format!("policy/{}", skill.as_str());
+        assert_eq!(
+            rec.meta.versions.get(&key).map(String::as_str),
+            Some(policies.get(skill).digest()),
+            "{key} in {:?}",
+            rec.meta.versions
+        );
+    }
+}
