@@ -460,7 +460,7 @@ fn gaps(objects: &[arbornav_core::ModelObject]) -> Vec<GapFact> {
                 (overlap_x, "y", gap(fa.min.y, fa.max.y, fb.min.y, fb.max.y)),
             ];
             for (faces, along, g) in candidates {
-                if faces && g >= 0.0 && g < MAX_LISTED_GAP_M {
+                if faces && (0.0..MAX_LISTED_GAP_M).contains(&g) {
                     out.push(GapFact {
                         between: [a.id.clone(), b.id.clone()],
                         along: along.to_owned(),
