@@ -68,7 +68,7 @@ pub use model::{
 };
 pub use pricing::{DEFAULT_PRICING_MODEL, DEFAULT_PRICING_TOML, ModelPrice, Pricing};
 pub use schema::{extract_json, validate as validate_json};
-pub use tokens::{count_chat_tokens, count_tokens, tokenizer_name};
+pub use tokens::{count_chat_tokens, count_tokens, counted_usage, tokenizer_name};
 
 #[cfg(feature = "manual")]
 mod manual;

@@ -24,8 +24,8 @@
 //! ```
 
 use crate::{
-    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, Usage, UsageSource,
-    count_chat_tokens, count_tokens, extract_json, validate_json,
+    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage, extract_json,
+    validate_json,
 };
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -189,18 +189,7 @@ impl ChatModel for ManualModel {
             }
             tokio::time::sleep(POLL).await;
         };
-        let mut prompt_tokens = count_chat_tokens(&self.token_model, &request.messages);
-        if let Some(schema) = &request.schema {
-            let schema_text = serde_json::to_string(&schema.schema).unwrap_or_default();
-            prompt_tokens =
-                prompt_tokens.saturating_add(count_tokens(&self.token_model, &schema_text));
-        }
-        let usage = Usage {
-            prompt_tokens,
-            cached_prompt_tokens: 0,
-            completion_tokens: count_tokens(&self.token_model, &text),
-            source: UsageSource::Counted,
-        };
+        let usage = counted_usage(&self.token_model, request, &text, true);
         let json = match &request.schema {
             None => extract_json(&text),
             Some(schema) => {

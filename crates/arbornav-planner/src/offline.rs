@@ -32,8 +32,7 @@ use arbornav_core::{
     Vec2, candidate_primitives, point_in_polygon, shortest_plans,
 };
 use arbornav_llm::{
-    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, Usage, UsageSource,
-    count_chat_tokens, count_tokens,
+    BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -697,20 +696,7 @@ impl ChatModel for OfflineModel {
         let json = self.answer(request)?;
         let text = serde_json::to_string(&json)
             .map_err(|e| LlmError::Other(format!("offline backend: {e}")))?;
-        let mut prompt_tokens = count_chat_tokens(&self.token_model, &request.messages);
-        if self.count_schema_tokens
-            && let Some(schema) = &request.schema
-        {
-            let schema_text = serde_json::to_string(&schema.schema).unwrap_or_default();
-            prompt_tokens =
-                prompt_tokens.saturating_add(count_tokens(&self.token_model, &schema_text));
-        }
-        let usage = Usage {
-            prompt_tokens,
-            cached_prompt_tokens: 0,
-            completion_tokens: count_tokens(&self.token_model, &text),
-            source: UsageSource::Counted,
-        };
+        let usage = counted_usage(&self.token_model, request, &text, self.count_schema_tokens);
         Ok(ChatResponse {
             text,
             json: Some(json),
