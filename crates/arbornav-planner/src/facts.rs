@@ -203,6 +203,9 @@ pub struct SceneFacts {
     /// Free gaps narrower than 1.2 m between neighbouring footprints (prompts v2).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gaps: Vec<GapFact>,
+    /// Prompts v3: centres of the 1 m cells of the area that no observation has covered yet.
+    #[serde(default, skip_serializing_if = "Vec::is_empty", serialize_with = "compact_polygon")]
+    pub unseen_m: Vec<[f64; 2]>,
 }
 
 fn yes() -> bool {
@@ -272,6 +275,7 @@ impl SceneFacts {
             goal_top_m: None,
             goal_seen: true,
             gaps: Vec::new(),
+            unseen_m: Vec::new(),
         }
     }
 
@@ -445,6 +449,99 @@ impl SceneFacts {
     }
 }
 
+/// Side of the cells of [`unseen_cells`], metres.
+pub const UNSEEN_CELL_M: f64 = 1.0;
+/// Height above the ground of the lowest thing worth seeing (a low box's top), metres: a cell counts as
+/// seen when a line from the robot's eye to this height over the cell's centre passes over everything in
+/// between.
+const SEEN_TARGET_Z_M: f64 = 0.1;
+
+/// The centres of the [`UNSEEN_CELL_M`] cells of `area` (inside the polygon) that no pose in `poses`
+/// (footprint centre with level, heading) has covered: within `spec.sensing_range_m` and `spec.fov_deg`
+/// and not hidden behind an object of `belief` whose estimated top is above the line from the eye (the
+/// robot's height above its level) to a low object over the cell. Cells whose centre lies inside a known
+/// footprint are left out. Sorted by y, then x.
+pub fn unseen_cells(
+    area: &[Vec2],
+    poses: &[(Vec3, f64)],
+    belief: &SceneModel,
+    spec: &RobotSpec,
+) -> Vec<[f64; 2]> {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for v in area {
+        (x0, y0, x1, y1) = (x0.min(v.x), y0.min(v.y), x1.max(v.x), y1.max(v.y));
+    }
+    if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
+        return Vec::new();
+    }
+    let half_fov = spec.fov_deg.to_radians() / 2.0;
+    let nx = ((x1 - x0) / UNSEEN_CELL_M).ceil().clamp(0.0, 200.0) as usize;
+    let ny = ((y1 - y0) / UNSEEN_CELL_M).ceil().clamp(0.0, 200.0) as usize;
+    let mut out = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let c = Vec2::new(
+                x0 + (i as f64 + 0.5) * UNSEEN_CELL_M,
+                y0 + (j as f64 + 0.5) * UNSEEN_CELL_M,
+            );
+            if !arbornav_core::point_in_polygon(c, area)
+                || belief.objects.iter().any(|o| o.footprint.contains(c))
+            {
+                continue;
+            }
+            let seen = poses.iter().any(|(p, yaw)| {
+                let from = p.xy();
+                let d = c - from;
+                let dist = d.length();
+                if dist > spec.sensing_range_m {
+                    return false;
+                }
+                if dist > 1e-6 && half_fov < std::f64::consts::PI - 1e-9 {
+                    let bearing = arbornav_core::wrap_angle(d.y.atan2(d.x) - yaw);
+                    if bearing.abs() > half_fov {
+                        return false;
+                    }
+                }
+                let eye = p.z + spec.height_m;
+                !belief.objects.iter().any(|o| {
+                    !o.footprint.contains(from)
+                        && segment_entry(from, c, &o.footprint).is_some_and(|t| {
+                            o.top_m() > eye - (eye - SEEN_TARGET_Z_M) * t
+                        })
+                })
+            });
+            if !seen {
+                out.push([cm(c.x), cm(c.y)]);
+            }
+        }
+    }
+    out
+}
+
+/// Where the segment from `a` to `b` first enters `r`, as a fraction of its length (slab method).
+fn segment_entry(a: Vec2, b: Vec2, r: &Rect) -> Option<f64> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, dp, lo, hi) in [(a.x, d.x, r.min.x, r.max.x), (a.y, d.y, r.min.y, r.max.y)] {
+        if dp.abs() < 1e-12 {
+            if p < lo || p > hi {
+                return None;
+            }
+        } else {
+            let (mut ta, mut tb) = ((lo - p) / dp, (hi - p) / dp);
+            if ta > tb {
+                std::mem::swap(&mut ta, &mut tb);
+            }
+            t0 = t0.max(ta);
+            t1 = t1.min(tb);
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some(t0)
+}
+
 /// Free gaps narrower than [`MAX_LISTED_GAP_M`] between footprints that face each other (their extents
 /// overlap across the gap), sorted by the objects' ids.
 fn gaps(objects: &[arbornav_core::ModelObject]) -> Vec<GapFact> {
@@ -591,7 +688,7 @@ pub(crate) fn skill_library(
         .iter()
         .map(|s| {
             let text = match s {
-                _ if version == crate::PromptVersion::V2 => match s {
+                _ if version >= crate::PromptVersion::V2 => match s {
                     SkillKind::WalkTo => "target",
                     SkillKind::PushTo => "object,target",
                     SkillKind::ClimbOnto => "object",

@@ -11,7 +11,7 @@ use crate::events::{
 };
 use crate::facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ProposerFacts,
-    SceneFacts, skill_library,
+    SceneFacts, skill_library, unseen_cells,
 };
 use crate::roles::{
     AnswerChecker, LlmRole, PromptVersion, SchemaOptions, answer_schema_with, check_advice,
@@ -103,7 +103,7 @@ impl Default for PlannerConfig {
             .into_iter()
             .map(|(k, v)| (k.to_owned(), v))
             .collect(),
-            prompts: PromptVersion::V2,
+            prompts: PromptVersion::V3,
             reasoning: true,
         }
     }
@@ -374,6 +374,7 @@ impl Planner {
             last_model_failure: None,
             model_failure: None,
             proposal_rejected: Vec::new(),
+            poses: Vec::new(),
             task,
         };
         ep.emit(EpisodeEvent::Started {
@@ -494,6 +495,9 @@ struct Episode<'p, 's> {
     model_failure: Option<(String, String)>,
     /// Why the latest proposal's answers were refused (prompts v2 shows them to the next proposal).
     proposal_rejected: Vec<String>,
+    /// Every pose an observation was made from (footprint centre with level, heading): what the robot
+    /// has looked at (prompts v3).
+    poses: Vec<(arbornav_core::Vec3, f64)>,
 }
 
 /// An isolated failed call is survived (a fallback or the next call saves the episode); this many in a
@@ -540,6 +544,7 @@ impl Episode<'_, '_> {
         if obs.time_s.is_finite() {
             self.time_s = obs.time_s;
         }
+        self.poses.push((obs.robot.position_m, obs.robot.yaw_rad));
         let world = env.snapshot();
         self.emit(EpisodeEvent::Observed {
             observation: obs.clone(),
@@ -560,11 +565,22 @@ impl Episode<'_, '_> {
         match self.cfg().prompts {
             PromptVersion::V1 => SceneFacts::new(&self.task, obs, &self.learned),
             PromptVersion::V2 => SceneFacts::new_v2(&self.task, obs, &self.learned),
+            PromptVersion::V3 => {
+                let mut facts = SceneFacts::new_v2(&self.task, obs, &self.learned);
+                let belief = arbornav_core::SceneModel::from_observation(
+                    &facts.to_task(self.task.max_primitives),
+                    &facts.to_observation(),
+                );
+                facts.unseen_m =
+                    unseen_cells(&self.task.area, &self.poses, &belief, &self.task.robot);
+                facts
+            }
         }
     }
 
+    /// Prompts v2 or later.
     fn v2(&self) -> bool {
-        self.cfg().prompts == PromptVersion::V2
+        self.cfg().prompts >= PromptVersion::V2
     }
 
     /// The role's system message in the configured prompts.

@@ -23,22 +23,26 @@ use std::sync::LazyLock;
 pub enum PromptVersion {
     /// The first prompts: centres and sizes only, one uncertainty, every plan ends on the goal.
     V1,
-    /// Prompts v2 (the default): geometry computed from the estimates, the skill rules stated exactly
-    /// from the executor's constants, separate position and size uncertainties, the goal's estimated top,
-    /// the budget and what failures cost, plans that explore, earlier rejections, the advisor's view of
-    /// the alternatives, and an optional reasoning field.
-    #[default]
+    /// Prompts v2: geometry computed from the estimates, the skill rules stated exactly from the
+    /// executor's constants, separate position and size uncertainties, the goal's estimated top, the
+    /// budget and what failures cost, plans that explore, earlier rejections, the advisor's view of the
+    /// alternatives, and an optional reasoning field.
     V2,
+    /// Prompts v3 (the default): v2 plus the cells of the area no observation has covered yet
+    /// (`unseen_m`), and the movability values as the facts write them.
+    #[default]
+    V3,
 }
 
 impl PromptVersion {
-    pub const ALL: [PromptVersion; 2] = [PromptVersion::V1, PromptVersion::V2];
+    pub const ALL: [PromptVersion; 3] = [PromptVersion::V1, PromptVersion::V2, PromptVersion::V3];
 
     /// The version's name: `v1`, `v2`.
     pub fn as_str(self) -> &'static str {
         match self {
             PromptVersion::V1 => "v1",
             PromptVersion::V2 => "v2",
+            PromptVersion::V3 => "v3",
         }
     }
 }
@@ -55,7 +59,7 @@ impl std::str::FromStr for PromptVersion {
         PromptVersion::ALL
             .into_iter()
             .find(|v| v.as_str() == s)
-            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1 or v2)"))
+            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1, v2 or v3)"))
     }
 }
 
@@ -111,13 +115,8 @@ impl LlmRole {
     pub fn system_prompt_for(self, version: PromptVersion, costs: bool) -> &'static str {
         match version {
             PromptVersion::V1 => self.system_prompt(),
-            PromptVersion::V2 => match self {
-                LlmRole::Proposer => &PROPOSER_V2,
-                LlmRole::Evaluator if costs => &EVALUATOR_V2_COSTS,
-                LlmRole::Evaluator => &EVALUATOR_V2_SIGNED,
-                LlmRole::Advisor => &ADVISOR_V2,
-                LlmRole::Arborist => &ARBORIST_V2,
-            },
+            PromptVersion::V2 => V2_PROMPTS.of(self, costs),
+            PromptVersion::V3 => V3_PROMPTS.of(self, costs),
         }
     }
 }
@@ -167,9 +166,25 @@ nodes, steps: at most max_steps primitives ending with climb_onto the goal}. Do 
 marked here."
 );
 
-/// What every v2 prompt says about the world, the facts and the skills. The numbers are the executor's
-/// own constants (arbornav-core's feasibility rules), so the prompt cannot drift from what is checked.
-fn v2_frame() -> String {
+/// What every v2 and v3 prompt says about the world, the facts and the skills. The numbers are the
+/// executor's own constants (arbornav-core's feasibility rules), so the prompt cannot drift from what is
+/// checked. v3 differs in two sentences: the movability values as the facts write them, and the unseen
+/// cells.
+fn v2_frame(version: PromptVersion) -> String {
+    let v3 = version >= PromptVersion::V3;
+    let movable_rule = if v3 {
+        "a box becomes immovable after a push that did not move it, movable after one that did; walk_sides is \
+left out when no side can be reached now."
+    } else {
+        "a box becomes false after a push that did not move it."
+    };
+    let unseen = if v3 {
+        " unseen_m lists the centres of the 1 m cells of area_m that no observation has covered yet (worked out \
+from the robot's past poses, robot.sensing_range_m, robot.fov_deg and the estimated heights of what stands in \
+between; cells inside known objects are left out): what has not been found may be there."
+    } else {
+        ""
+    };
     use arbornav_core::{BESIDE_MARGIN_M, PUSH_ATTEMPT_S, PUSH_GAP_M};
     format!(
         "\n\nWORLD. x east, y north, z up, metres; headings in degrees counter-clockwise from east. area_m is \
@@ -183,11 +198,11 @@ robot.climbable_now lists what it could climb from where it stands. Everything i
 be off by more, heights especially (an object seen from far can look several centimetres higher or lower than it \
 is); they improve as the robot comes closer (revised objects). Keep a margin of about 2 sigma from a limit, or see \
 a box from nearby before a climb that depends on its height. Estimated footprints may seem to touch or overlap by a \
-few centimetres: that is noise. movable: unknown = never tried; a box becomes false after a push that did not move it. The robot sees \
+few centimetres: that is noise. movable: unknown = never tried; {movable_rule} The robot sees \
 objects within robot.sensing_range_m and robot.fov_deg around its heading, when each primitive ends (walls and \
 objects about as tall as the robot, robot.size_m[2], hide what is behind them); an object not listed has not been seen, and no step may name it \
 (goal_seen false: the goal itself has not been seen yet). An unseen object in the way of a push stops it: the step \
-fails and the object is then listed. To look at a part of the area, end a walk_to facing it. Numbers in the instruction are \
+fails and the object is then listed. To look at a part of the area, end a walk_to facing it.{unseen} Numbers in the instruction are \
 nominal; the facts are what the robot measured.\n\nSKILLS (the robot carries these out in the real world, not on \
 the estimates: a step that looks possible on the estimates can still fail).\n- walk_to target: walks a collision-free path on the robot's level, keeping its centre \
 robot.passes_gap_m/2 from every footprint, and ends facing along the last leg of its path (a straight line from \
@@ -216,66 +231,81 @@ numbers that decide.",
     )
 }
 
-static PROPOSER_V2: LazyLock<String> = LazyLock::new(|| {
-    "You plan for a quadruped robot that must stand on top of the goal object. It climbs at most \
-robot.max_climb_m, so it may have to push boxes next to the goal, or onto each other's sides as stairs, and climb \
-them as steps. Propose k different plans, most promising first (your order breaks ties), each a list of at most \
-max_steps primitives. A plan that reaches the goal ends with climb_onto the goal. While the goal or a box a plan \
+const PROPOSER_TEXT: &str = "You plan for a quadruped robot that must stand on top of the goal object. It climbs at \
+most robot.max_climb_m, so it may have to push boxes next to the goal, or onto each other's sides as stairs, and \
+climb them as steps. Propose k different plans, most promising first (your order breaks ties), each a list of at \
+most max_steps primitives. A plan that reaches the goal ends with climb_onto the goal. While the goal or a box a plan \
 needs has not been seen, or no plan can reach the goal yet, a plan may instead end after exploring (walk_to a point \
 from which an unseen part of the area comes into view) or clearing the way; the robot replans after it. Use as few \
 steps as the task allows: every step uses budget and can fail. Do not repeat a failed primitive marked here (here: \
 it failed from the robot's current state). rejected: why earlier answers to this request were refused; do not \
-send them again."
-        .to_owned()
-        + &v2_frame()
-});
+send them again.";
 
-fn evaluator_v2(scale: &str) -> String {
+const ADVISOR_TEXT: &str = "You monitor a quadruped robot executing a plan towards the top of the goal object. After \
+the last step (last), say which cognition applies: failure (the step failed), new_object (a newly seen object may \
+give a better plan), revaluation (revised estimates change whether the plan works), or none. plan is the rest of \
+the current plan; alternatives are the other plans already in the tree that the tree editor can switch to. Set \
+replan only if plan is no longer the best way to the goal, and give a one-sentence suggestion for the tree editor \
+(which plan to keep, prune or add).";
+
+const ARBORIST_TEXT: &str = "You edit a primitive tree for a quadruped robot after the advisor's suggestion. nodes \
+are the pending primitives below current (each runs after its parent); skeleton is the plan being executed. prune: \
+ids of nodes that cannot succeed (their subtrees go with them). add: at most k new branches {parent: current or an \
+id in nodes, steps: at most max_steps primitives}, each ending with climb_onto the goal, or, while the goal cannot \
+be reached yet, with exploring or clearing steps. Prefer short branches. Do not repeat a failed primitive marked \
+here.";
+
+const EVALUATOR_COSTS: &str = "in [-1, 0], minus the node's difficulty and risk (0: certain and quick; -0.3: a long \
+walk or a push with little room; -1: likely to fail). Do not rate progress: a plan that reaches the goal earns +1 at \
+its end and every node costs 0.1, so the shortest plan that surely works is worth most.";
+
+const EVALUATOR_SIGNED: &str = "in [-1, 1], the node's contribution to reaching the goal minus its difficulty \
+(pushing is harder than walking, long moves cost more). Node values add up along a plan (discounted by 0.9 per \
+step) and a plan that reaches the goal earns +1 at its end.";
+
+fn evaluator_v2(scale: &str, version: PromptVersion) -> String {
     format!(
         "You rate nodes of a primitive tree for a quadruped robot. A node's primitive runs after its parent's \
 (its plan is the chain from current down to it); current is where the robot is now. For every id in rate give \
 executable: whether it can succeed in the state its ancestors leave, by the skill rules on the estimates (say false \
 only when it surely cannot), and r: {scale}{frame}",
-        frame = v2_frame()
+        frame = v2_frame(version)
     )
 }
 
-static EVALUATOR_V2_COSTS: LazyLock<String> = LazyLock::new(|| {
-    evaluator_v2(
-        "in [-1, 0], minus the node's difficulty and risk (0: certain and quick; -0.3: a long walk or a push \
-with little room; -1: likely to fail). Do not rate progress: a plan that reaches the goal earns +1 at its end and \
-every node costs 0.1, so the shortest plan that surely works is worth most.",
-    )
-});
+/// The v2 and v3 system messages of each role (built once: they are byte-stable).
+struct SystemPrompts {
+    proposer: String,
+    evaluator_costs: String,
+    evaluator_signed: String,
+    advisor: String,
+    arborist: String,
+}
 
-static EVALUATOR_V2_SIGNED: LazyLock<String> = LazyLock::new(|| {
-    evaluator_v2(
-        "in [-1, 1], the node's contribution to reaching the goal minus its difficulty (pushing is harder than \
-walking, long moves cost more). Node values add up along a plan (discounted by 0.9 per step) and a plan that \
-reaches the goal earns +1 at its end.",
-    )
-});
+impl SystemPrompts {
+    fn new(version: PromptVersion) -> Self {
+        Self {
+            proposer: PROPOSER_TEXT.to_owned() + &v2_frame(version),
+            evaluator_costs: evaluator_v2(EVALUATOR_COSTS, version),
+            evaluator_signed: evaluator_v2(EVALUATOR_SIGNED, version),
+            advisor: ADVISOR_TEXT.to_owned() + &v2_frame(version),
+            arborist: ARBORIST_TEXT.to_owned() + &v2_frame(version),
+        }
+    }
 
-static ADVISOR_V2: LazyLock<String> = LazyLock::new(|| {
-    "You monitor a quadruped robot executing a plan towards the top of the goal object. After the last step \
-(last), say which cognition applies: failure (the step failed), new_object (a newly seen object may give a better \
-plan), revaluation (revised estimates change whether the plan works), or none. plan is the rest of the current \
-plan; alternatives are the other plans already in the tree that the tree editor can switch to. Set replan only if \
-plan is no longer the best way to the goal, and give a one-sentence suggestion for the tree editor (which plan to \
-keep, prune or add)."
-        .to_owned()
-        + &v2_frame()
-});
+    fn of(&self, role: LlmRole, costs: bool) -> &str {
+        match role {
+            LlmRole::Proposer => &self.proposer,
+            LlmRole::Evaluator if costs => &self.evaluator_costs,
+            LlmRole::Evaluator => &self.evaluator_signed,
+            LlmRole::Advisor => &self.advisor,
+            LlmRole::Arborist => &self.arborist,
+        }
+    }
+}
 
-static ARBORIST_V2: LazyLock<String> = LazyLock::new(|| {
-    "You edit a primitive tree for a quadruped robot after the advisor's suggestion. nodes are the pending \
-primitives below current (each runs after its parent); skeleton is the plan being executed. prune: ids of nodes \
-that cannot succeed (their subtrees go with them). add: at most k new branches {parent: current or an id in nodes, \
-steps: at most max_steps primitives}, each ending with climb_onto the goal, or, while the goal cannot be reached \
-yet, with exploring or clearing steps. Prefer short branches. Do not repeat a failed primitive marked here."
-        .to_owned()
-        + &v2_frame()
-});
+static V2_PROMPTS: LazyLock<SystemPrompts> = LazyLock::new(|| SystemPrompts::new(PromptVersion::V2));
+static V3_PROMPTS: LazyLock<SystemPrompts> = LazyLock::new(|| SystemPrompts::new(PromptVersion::V3));
 
 /// The `$defs` of the plan schemas: one primitive (restricted to the library's skills) and its target.
 /// Object ids are plain strings: listing them as enums would repeat every id three times per schema, and

@@ -78,10 +78,10 @@ async fn requests_are_deterministic() {
     }
 }
 
-/// docs/planner.md shows the v2 system messages whole: each role's text and the shared frame are there
-/// verbatim, so the page cannot drift from what a model is sent.
+/// docs/planner.md shows the system messages of the default prompts whole: each role's text and the
+/// shared frame are there verbatim, so the page cannot drift from what a model is sent.
 #[test]
-fn the_docs_show_the_v2_system_prompts_verbatim() {
+fn the_docs_show_the_default_system_prompts_verbatim() {
     use arbornav_planner::LlmRole;
     let docs = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -89,7 +89,7 @@ fn the_docs_show_the_v2_system_prompts_verbatim() {
     ))
     .unwrap();
     for role in LlmRole::ALL {
-        let prompt = role.system_prompt_for(PromptVersion::V2, true);
+        let prompt = role.system_prompt_for(PromptVersion::default(), true);
         let (own, frame) = prompt.split_once("\n\nWORLD.").unwrap();
         assert!(
             docs.contains(own),

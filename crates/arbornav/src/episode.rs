@@ -213,7 +213,7 @@ impl PlannerOptions {
                 ..BackupParams::default()
             })
             .prompts(self.prompts)
-            .reasoning(self.reasoning && self.prompts == PromptVersion::V2)
+            .reasoning(self.reasoning && self.prompts >= PromptVersion::V2)
             .temperature(self.temperature)
             .pricing_model(self.pricing_model.clone())
             .seed(seed)

@@ -107,8 +107,9 @@ struct PlannerArgs {
     /// Cost of every node in the robust backup.
     #[arg(long, default_value_t = 0.1)]
     step_cost: f64,
-    /// Prompts: v2 (geometry computed, rules stated exactly, exploring plans) or v1 (the first prompts).
-    #[arg(long, default_value = "v2")]
+    /// Prompts: v3 (v2 and the cells not yet seen), v2 (geometry computed, rules stated exactly, exploring
+    /// plans) or v1 (the first prompts).
+    #[arg(long, default_value = "v3")]
     prompts: String,
     /// Prompts v2: ask for a reasoning field first in every answer (v1 has none).
     #[arg(long, value_enum, default_value_t = OnOff::On)]
