@@ -204,7 +204,11 @@ pub struct SceneFacts {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gaps: Vec<GapFact>,
     /// Prompts v3: centres of the 1 m cells of the area that no observation has covered yet.
-    #[serde(default, skip_serializing_if = "Vec::is_empty", serialize_with = "compact_polygon")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        serialize_with = "compact_polygon"
+    )]
     pub unseen_m: Vec<[f64; 2]>,
 }
 
@@ -467,7 +471,12 @@ pub fn unseen_cells(
     belief: &SceneModel,
     spec: &RobotSpec,
 ) -> Vec<[f64; 2]> {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for v in area {
         (x0, y0, x1, y1) = (x0.min(v.x), y0.min(v.y), x1.max(v.x), y1.max(v.y));
     }
@@ -505,9 +514,8 @@ pub fn unseen_cells(
                 let eye = p.z + spec.height_m;
                 !belief.objects.iter().any(|o| {
                     !o.footprint.contains(from)
-                        && segment_entry(from, c, &o.footprint).is_some_and(|t| {
-                            o.top_m() > eye - (eye - SEEN_TARGET_Z_M) * t
-                        })
+                        && segment_entry(from, c, &o.footprint)
+                            .is_some_and(|t| o.top_m() > eye - (eye - SEEN_TARGET_Z_M) * t)
                 })
             });
             if !seen {
@@ -713,6 +721,64 @@ pub(crate) fn skill_library(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 10 × 4 m room, the robot at (1, 2) facing east, a wall 1 m tall across x 4..4.4, y 1..3: the
+    /// cells right in front are seen, those behind the wall and those behind the robot are not; a look
+    /// from beyond the wall covers them.
+    #[test]
+    fn unseen_cells_follow_range_field_of_view_and_what_hides_them() {
+        use arbornav_core::{ModelObject, RobotState};
+        let area = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 0.0),
+            Vec2::new(10.0, 4.0),
+            Vec2::new(0.0, 4.0),
+        ];
+        let spec = RobotSpec::default();
+        let wall = ModelObject::new_wall(
+            "wall",
+            Rect {
+                min: Vec2::new(4.0, 1.0),
+                max: Vec2::new(4.4, 3.0),
+            },
+            1.0,
+        );
+        let belief = SceneModel::new(
+            area.clone(),
+            Rect {
+                min: Vec2::new(0.0, 0.0),
+                max: Vec2::new(10.0, 4.0),
+            },
+            spec.clone(),
+            RobotState {
+                position_m: Vec3::new(1.0, 2.0, 0.0),
+                yaw_rad: 0.0,
+                standing_on: None,
+            },
+            vec![wall],
+        );
+        let unseen = |poses: &[(Vec3, f64)]| unseen_cells(&area, poses, &belief, &spec);
+        let here = [(Vec3::new(1.0, 2.0, 0.0), 0.0)];
+        let cells = unseen(&here);
+        assert!(!cells.contains(&[2.5, 2.5]), "in front, in view: {cells:?}");
+        assert!(
+            cells.contains(&[6.5, 1.5]) && cells.contains(&[6.5, 2.5]),
+            "behind the wall"
+        );
+        assert!(
+            cells.contains(&[0.5, 0.5]),
+            "behind the robot, outside the field of view"
+        );
+        let beyond = [here[0], (Vec3::new(5.0, 2.0, 0.0), 0.0)];
+        let after = unseen(&beyond);
+        assert!(
+            !after.contains(&[6.5, 2.5]),
+            "seen from beyond the wall: {after:?}"
+        );
+        assert!(after.len() < cells.len());
+        // no poses: every cell outside a footprint is unseen
+        assert_eq!(unseen(&[]).len(), 40);
+    }
 
     #[test]
     fn rounding_is_to_centimetres_without_negative_zero() {

@@ -304,8 +304,10 @@ impl SystemPrompts {
     }
 }
 
-static V2_PROMPTS: LazyLock<SystemPrompts> = LazyLock::new(|| SystemPrompts::new(PromptVersion::V2));
-static V3_PROMPTS: LazyLock<SystemPrompts> = LazyLock::new(|| SystemPrompts::new(PromptVersion::V3));
+static V2_PROMPTS: LazyLock<SystemPrompts> =
+    LazyLock::new(|| SystemPrompts::new(PromptVersion::V2));
+static V3_PROMPTS: LazyLock<SystemPrompts> =
+    LazyLock::new(|| SystemPrompts::new(PromptVersion::V3));
 
 /// The `$defs` of the plan schemas: one primitive (restricted to the library's skills) and its target.
 /// Object ids are plain strings: listing them as enums would repeat every id three times per schema, and
