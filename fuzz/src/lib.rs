@@ -332,8 +332,61 @@ pub fn write_seeds(root: &Path) -> std::io::Result<usize> {
         if recorder.finish().is_ok() {
             let bytes = std::fs::read(&file)?;
             put("mcap_reader", format!("{name}-tree.mcap"), &bytes)?;
+            if let Some(plain) = plain_copy(&bytes) {
+                put("mcap_reader", format!("{name}-tree-plain.mcap"), &plain)?;
+            }
         }
         let _ = std::fs::remove_file(&file);
     }
     Ok(written)
+}
+
+/// The recording `bytes` rewritten record by record with uncompressed 16 KiB chunks and no CRCs (both
+/// allowed by the MCAP format, and read by the same code): `None` if it cannot be read or written.
+fn plain_copy(bytes: &[u8]) -> Option<Vec<u8>> {
+    use mcap::records::Record;
+    let options = mcap::WriteOptions::new()
+        .compression(None)
+        .chunk_size(Some(16 << 10))
+        .calculate_chunk_crcs(false)
+        .calculate_data_section_crc(false)
+        .calculate_summary_section_crc(false)
+        .calculate_attachment_crcs(false);
+    let mut writer = options.create(std::io::Cursor::new(Vec::new())).ok()?;
+    for record in mcap::read::ChunkFlattener::new(bytes).ok()? {
+        match record.ok()? {
+            Record::Schema { header, data } => {
+                writer
+                    .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                    .ok()?;
+            }
+            Record::Channel(c) => {
+                writer
+                    .add_channel_with_id(
+                        c.id,
+                        c.schema_id,
+                        &c.topic,
+                        &c.message_encoding,
+                        &c.metadata,
+                    )
+                    .ok()?;
+            }
+            Record::Message { header, data } => {
+                writer.write_to_known_channel(&header, &data).ok()?
+            }
+            Record::Metadata(m) => writer.write_metadata(&m).ok()?,
+            Record::Attachment { header, data, .. } => writer
+                .attach(&mcap::Attachment {
+                    log_time: header.log_time,
+                    create_time: header.create_time,
+                    name: header.name,
+                    media_type: header.media_type,
+                    data,
+                })
+                .ok()?,
+            _ => {}
+        }
+    }
+    writer.finish().ok()?;
+    Some(writer.into_inner().into_inner())
 }
