@@ -154,46 +154,7 @@ pub fn read_episode_bytes(
 ) -> Result<RecordedEpisode, RecordError> {
     let path = path.as_ref().to_path_buf();
     let mut scan = Scan::default();
-    // Decompressed chunks may be larger than the file; a corrupt size must not allocate without bound.
-    let limit = bytes.len().saturating_mul(64).max(64 << 20);
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_validate_chunk_crcs(true)
-            .with_prevalidate_chunk_crcs(true)
-            .with_record_length_limit(limit),
-    );
-    let mut rest = bytes;
-    // Why reading stopped early, and whether because the bytes ran out (a cut) or a record is damaged.
-    let mut broke: Option<(String, bool)> = None;
-    while let Some(event) = reader.next_event() {
-        match event {
-            Ok(LinearReadEvent::ReadRequest(need)) => {
-                let n = need.min(rest.len());
-                let (head, tail) = rest.split_at(n);
-                reader.insert(n).copy_from_slice(head);
-                reader.notify_read(n);
-                rest = tail;
-            }
-            Ok(LinearReadEvent::Record { opcode, data }) => {
-                match mcap::parse_record(opcode, data) {
-                    Ok(record) => scan.record(record),
-                    Err(e) => {
-                        broke = Some((
-                            format!("record with opcode {opcode:#04x} does not parse: {e}"),
-                            false,
-                        ));
-                        break;
-                    }
-                }
-            }
-            Err(e) => {
-                let cut = matches!(e, mcap::McapError::UnexpectedEof);
-                broke = Some((e.to_string(), cut));
-                break;
-            }
-        }
-    }
-    let offset = bytes.len() - rest.len();
+    let (offset, broke) = walk_records(bytes, &mut |record| scan.record(record));
     if !scan.header_seen {
         let reason = broke.map_or_else(|| "no header record".to_string(), |(why, _)| why);
         return Err(RecordError::NotMcap { path, reason });
@@ -229,16 +190,56 @@ pub struct RawMessage {
 /// a recording actually holds (e.g. that no secret is in any of them). Reads sequentially up to the first
 /// broken record, like [`read_episode_bytes`]; fails only when the bytes are not MCAP at all.
 pub fn read_messages(bytes: &[u8], path: impl AsRef<Path>) -> Result<Vec<RawMessage>, RecordError> {
-    let limit = bytes.len().saturating_mul(64).max(64 << 20);
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_validate_chunk_crcs(true)
-            .with_record_length_limit(limit),
-    );
-    let mut rest = bytes;
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
     let mut out = Vec::new();
     let mut header_seen = false;
+    let (_, broke) = walk_records(bytes, &mut |record| match record {
+        Record::Header(_) => header_seen = true,
+        Record::Channel(c) => {
+            channels.insert(c.id, c.topic);
+        }
+        Record::Message { header, data } => out.push(RawMessage {
+            topic: channels
+                .get(&header.channel_id)
+                .cloned()
+                .unwrap_or_default(),
+            log_time_ns: header.log_time,
+            data: data.into_owned(),
+        }),
+        _ => {}
+    });
+    match broke {
+        Some((reason, _)) if !header_seen => Err(RecordError::NotMcap {
+            path: path.as_ref().to_path_buf(),
+            reason,
+        }),
+        _ => Ok(out),
+    }
+}
+
+/// Reads the records of `bytes` in file order, those inside chunks included, and hands each to `visit`.
+/// Returns how many bytes were consumed and, if reading stopped at a
+/// broken record, why and whether because the bytes ran out (a cut) rather than a damaged record.
+///
+/// Chunks are taken whole from the MCAP reader and decompressed and read here, within the sizes their
+/// headers give (found by the `fuzz/` target `mcap_reader`): mcap 0.26's reader subtracts a record's length
+/// from what is left of an uncompressed chunk without a check, so a record claiming more than its chunk
+/// holds overflowed (a panic in a debug build, reading past the chunk in a release one), and its chunk
+/// reader allocates whatever length a damaged record in a compressed chunk claims. A chunk's records are
+/// only visited once the whole chunk has read and passed its CRC, as the reader's CRC pre-validation did.
+fn walk_records(
+    bytes: &[u8],
+    visit: &mut dyn FnMut(Record<'_>),
+) -> (usize, Option<(String, bool)>) {
+    // Decompressed chunks may be larger than the file; a corrupt size must not allocate without bound.
+    let limit = bytes.len().saturating_mul(64).max(64 << 20);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_record_length_limit(limit),
+    );
+    let mut rest = bytes;
+    let mut broke: Option<(String, bool)> = None;
     while let Some(event) = reader.next_event() {
         match event {
             Ok(LinearReadEvent::ReadRequest(need)) => {
@@ -249,35 +250,117 @@ pub fn read_messages(bytes: &[u8], path: impl AsRef<Path>) -> Result<Vec<RawMess
                 rest = tail;
             }
             Ok(LinearReadEvent::Record { opcode, data }) => {
-                match mcap::parse_record(opcode, data) {
-                    Ok(Record::Header(_)) => header_seen = true,
-                    Ok(Record::Channel(c)) => {
-                        channels.insert(c.id, c.topic);
+                let record = match mcap::parse_record(opcode, data) {
+                    Ok(Record::Chunk { header, data }) => match chunk_records(header, &data, limit)
+                    {
+                        Ok(records) => {
+                            records.into_iter().for_each(&mut *visit);
+                            continue;
+                        }
+                        Err(why) => {
+                            broke = Some((why, false));
+                            break;
+                        }
+                    },
+                    Ok(record) => record,
+                    Err(e) => {
+                        broke = Some((
+                            format!("record with opcode {opcode:#04x} does not parse: {e}"),
+                            false,
+                        ));
+                        break;
                     }
-                    Ok(Record::Message { header, data }) => out.push(RawMessage {
-                        topic: channels
-                            .get(&header.channel_id)
-                            .cloned()
-                            .unwrap_or_default(),
-                        log_time_ns: header.log_time,
-                        data: data.into_owned(),
-                    }),
-                    Ok(_) => {}
-                    Err(_) => break,
-                }
+                };
+                visit(record);
             }
             Err(e) => {
-                if !header_seen {
-                    return Err(RecordError::NotMcap {
-                        path: path.as_ref().to_path_buf(),
-                        reason: e.to_string(),
-                    });
-                }
+                let cut = matches!(e, mcap::McapError::UnexpectedEof);
+                broke = Some((e.to_string(), cut));
                 break;
             }
         }
     }
-    Ok(out)
+    (bytes.len() - rest.len(), broke)
+}
+
+/// The records of one chunk, or why it cannot be read (a bad CRC, a record that does not fit, a size
+/// over `limit`).
+fn chunk_records(
+    header: mcap::records::ChunkHeader,
+    data: &[u8],
+    limit: usize,
+) -> Result<Vec<Record<'static>>, String> {
+    let too_large = |size: u64| usize::try_from(size).map_or(true, |s| s > limit);
+    if too_large(header.uncompressed_size) {
+        return Err(format!(
+            "a chunk claims {} bytes uncompressed, more than a file of this size can hold",
+            header.uncompressed_size
+        ));
+    }
+    // Within `limit`, checked above.
+    let size = usize::try_from(header.uncompressed_size).unwrap_or(usize::MAX);
+    let plain: std::borrow::Cow<'_, [u8]> = match header.compression.as_str() {
+        "" => data.into(),
+        // Decompressed here into at most the size the header gives (mcap's own chunk reader allocates
+        // whatever length a damaged record inside claims).
+        "zstd" => zstd::bulk::decompress(data, size)
+            .map_err(|e| format!("a zstd chunk does not decompress: {e}"))?
+            .into(),
+        "lz4" => {
+            use std::io::Read;
+            let mut out = Vec::new();
+            lz4::Decoder::new(data)
+                .and_then(|d| {
+                    d.take(header.uncompressed_size.saturating_add(1))
+                        .read_to_end(&mut out)
+                })
+                .map_err(|e| format!("an lz4 chunk does not decompress: {e}"))?;
+            out.into()
+        }
+        other => return Err(format!("chunk compression `{other}` is not supported")),
+    };
+    if plain.len() != size {
+        return Err(format!(
+            "a chunk holds {} bytes of records, its header says {size}",
+            plain.len()
+        ));
+    }
+    if header.uncompressed_crc != 0 {
+        let calculated = crc32fast::hash(&plain);
+        if calculated != header.uncompressed_crc {
+            return Err(format!(
+                "bad chunk CRC: saved {:#010x}, calculated {calculated:#010x}",
+                header.uncompressed_crc
+            ));
+        }
+    }
+    let mut records = Vec::new();
+    let mut rest: &[u8] = &plain;
+    while !rest.is_empty() {
+        let Some((&[opcode, l0, l1, l2, l3, l4, l5, l6, l7], body)) = rest.split_first_chunk::<9>()
+        else {
+            return Err(format!(
+                "a record in a chunk is cut in its opcode and length ({} bytes left)",
+                rest.len()
+            ));
+        };
+        let len = u64::from_le_bytes([l0, l1, l2, l3, l4, l5, l6, l7]);
+        let Some((record, tail)) = usize::try_from(len)
+            .ok()
+            .and_then(|len| body.split_at_checked(len))
+        else {
+            return Err(format!(
+                "a record with opcode {opcode:#04x} in a chunk claims {len} bytes, the chunk has {} left",
+                body.len()
+            ));
+        };
+        let record = mcap::parse_record(opcode, record).map_err(|e| {
+            format!("record with opcode {opcode:#04x} in a chunk does not parse: {e}")
+        })?;
+        records.push(record.into_owned());
+        rest = tail;
+    }
+    Ok(records)
 }
 
 #[derive(Default)]
