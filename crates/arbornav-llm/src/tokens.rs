@@ -70,6 +70,23 @@ pub fn count_chat_tokens(model: &str, messages: &[Message]) -> u32 {
     total
 }
 
+/// The usage of an answer counted locally (for backends that get no count from a server): the request's
+/// messages, plus its answer schema when `with_schema` (a server with structured output bills the schema
+/// as prompt), and the answer's text.
+pub fn counted_usage(model: &str, request: &ChatRequest, answer: &str, with_schema: bool) -> Usage {
+    let mut prompt_tokens = count_chat_tokens(model, &request.messages);
+    if with_schema && let Some(schema) = &request.schema {
+        let schema_text = serde_json::to_string(&schema.schema).unwrap_or_default();
+        prompt_tokens = prompt_tokens.saturating_add(count_tokens(model, &schema_text));
+    }
+    Usage {
+        prompt_tokens,
+        cached_prompt_tokens: 0,
+        completion_tokens: count_tokens(model, answer),
+        source: UsageSource::Counted,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,22 +114,5 @@ mod tests {
         // 2 messages × (3 framing + 1 role token) + 3 priming.
         assert_eq!(count_chat_tokens("gpt-4o", &messages), content + 2 * 4 + 3);
         assert_eq!(count_chat_tokens("gpt-4o", &[]), 3);
-    }
-}
-
-/// The usage of an answer counted locally (for backends that get no count from a server): the request's
-/// messages, plus its answer schema when `with_schema` (a server with structured output bills the schema
-/// as prompt), and the answer's text.
-pub fn counted_usage(model: &str, request: &ChatRequest, answer: &str, with_schema: bool) -> Usage {
-    let mut prompt_tokens = count_chat_tokens(model, &request.messages);
-    if with_schema && let Some(schema) = &request.schema {
-        let schema_text = serde_json::to_string(&schema.schema).unwrap_or_default();
-        prompt_tokens = prompt_tokens.saturating_add(count_tokens(model, &schema_text));
-    }
-    Usage {
-        prompt_tokens,
-        cached_prompt_tokens: 0,
-        completion_tokens: count_tokens(model, answer),
-        source: UsageSource::Counted,
     }
 }
