@@ -291,6 +291,28 @@ impl SceneFacts {
         obs: &Observation,
         learned: &BTreeMap<ObjectId, Movability>,
     ) -> Self {
+        Self::with_geometry(task, obs, learned).0
+    }
+
+    /// The facts of prompts version 3: [`SceneFacts::new_v2`] plus `unseen_m`, the cells of the area no
+    /// pose in `poses` (every pose an observation was made from) has covered ([`unseen_cells`]).
+    pub fn new_v3(
+        task: &TaskSpec,
+        obs: &Observation,
+        learned: &BTreeMap<ObjectId, Movability>,
+        poses: &[(Vec3, f64)],
+    ) -> Self {
+        let (mut facts, belief) = Self::with_geometry(task, obs, learned);
+        facts.unseen_m = unseen_cells(&task.area, poses, &belief, &task.robot);
+        facts
+    }
+
+    /// The v2 facts and the belief model they were computed on.
+    fn with_geometry(
+        task: &TaskSpec,
+        obs: &Observation,
+        learned: &BTreeMap<ObjectId, Movability>,
+    ) -> (Self, SceneModel) {
         let mut facts = Self::new(task, obs, learned);
         let r = &task.robot;
         facts.robot.heading_deg = Some(cm(obs.robot.yaw_rad.to_degrees()).round());
@@ -361,7 +383,7 @@ impl SceneFacts {
             }
         }
         facts.gaps = gaps(&belief.objects);
-        facts
+        (facts, belief)
     }
 
     pub fn object(&self, id: &ObjectId) -> Option<&ObjectFacts> {

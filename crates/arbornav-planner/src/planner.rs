@@ -11,7 +11,7 @@ use crate::events::{
 };
 use crate::facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ProposerFacts,
-    SceneFacts, skill_library, unseen_cells,
+    SceneFacts, skill_library,
 };
 use crate::roles::{
     AnswerChecker, LlmRole, PromptVersion, SchemaOptions, answer_schema_with, check_advice,
@@ -565,16 +565,7 @@ impl Episode<'_, '_> {
         match self.cfg().prompts {
             PromptVersion::V1 => SceneFacts::new(&self.task, obs, &self.learned),
             PromptVersion::V2 => SceneFacts::new_v2(&self.task, obs, &self.learned),
-            PromptVersion::V3 => {
-                let mut facts = SceneFacts::new_v2(&self.task, obs, &self.learned);
-                let belief = arbornav_core::SceneModel::from_observation(
-                    &facts.to_task(self.task.max_primitives),
-                    &facts.to_observation(),
-                );
-                facts.unseen_m =
-                    unseen_cells(&self.task.area, &self.poses, &belief, &self.task.robot);
-                facts
-            }
+            PromptVersion::V3 => SceneFacts::new_v3(&self.task, obs, &self.learned, &self.poses),
         }
     }
 
