@@ -58,7 +58,7 @@ pub use reader::{
     ExecutedPrimitive, Integrity, RawMessage, RecordedEpisode, read_episode, read_episode_bytes,
     read_messages,
 };
-pub use recorder::{McapRecorder, RecordingStats};
+pub use recorder::{ChannelSpec, McapRecorder, RecordingStats};
 pub use scene::{ROBOT_FRAME, WORLD_FRAME};
 pub use timeline::{describe_event, timeline_line};
 pub use topics::*;

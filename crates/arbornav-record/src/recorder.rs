@@ -52,6 +52,14 @@ enum State {
     Finished(Result<RecordingStats, String>),
 }
 
+/// One channel of a recording: its topic, message encoding and schema, as written to the file.
+#[derive(Clone, Debug)]
+pub struct ChannelSpec {
+    pub topic: String,
+    pub message_encoding: String,
+    pub schema: Option<Schema>,
+}
+
 struct Open {
     writer: McapWriterHandle<BufWriter<File>>,
     scene: Channel<SceneUpdate>,
@@ -182,6 +190,55 @@ impl McapRecorder {
             path,
             state: State::Open(Box::new(open)),
         })
+    }
+
+    /// Every channel the recording can write, by topic, whether or not a message has been written on it yet
+    /// (an MCAP file holds a channel's record only from its first message). A live view advertises these at
+    /// the start, so that a client can subscribe to everything before the episode goes on. Empty once
+    /// finished.
+    pub fn channels(&self) -> Vec<ChannelSpec> {
+        let State::Open(open) = &self.state else {
+            return Vec::new();
+        };
+        let spec = |topic: &str, encoding: &str, schema: Option<&Schema>| ChannelSpec {
+            topic: topic.to_string(),
+            message_encoding: encoding.to_string(),
+            schema: schema.cloned(),
+        };
+        let mut all = vec![
+            spec(
+                open.scene.topic(),
+                open.scene.message_encoding(),
+                open.scene.schema(),
+            ),
+            spec(
+                open.beliefs.topic(),
+                open.beliefs.message_encoding(),
+                open.beliefs.schema(),
+            ),
+            spec(
+                open.tf.topic(),
+                open.tf.message_encoding(),
+                open.tf.schema(),
+            ),
+            spec(
+                open.pose.topic(),
+                open.pose.message_encoding(),
+                open.pose.schema(),
+            ),
+            spec(
+                open.log.topic(),
+                open.log.message_encoding(),
+                open.log.schema(),
+            ),
+        ];
+        all.extend(
+            open.json
+                .values()
+                .map(|c| spec(c.topic(), c.message_encoding(), c.schema())),
+        );
+        all.sort_by(|a, b| a.topic.cmp(&b.topic));
+        all
     }
 
     /// The file being written.

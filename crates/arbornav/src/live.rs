@@ -24,20 +24,69 @@ use std::time::{Duration, Instant};
 /// The default address of `--live`.
 pub const DEFAULT_LIVE_ADDR: &str = "127.0.0.1:8765";
 
-/// Notes that some client subscribed to something.
+/// The last message published on a channel.
+struct Latched {
+    channel: Arc<RawChannel>,
+    data: Vec<u8>,
+    log_time: u64,
+}
+
+/// Notes that some client subscribed to something, and latches every channel: a client that subscribes
+/// late (Foxglove connected in the middle of an episode, or a panel added later) is sent the channel's last
+/// message at once, so that it sees the current scene, tree and task instead of nothing until the next
+/// change.
 #[derive(Default)]
-struct Subscribed(AtomicBool);
+struct Subscribed {
+    any: AtomicBool,
+    last: std::sync::Mutex<BTreeMap<u64, Latched>>,
+}
+
+impl Subscribed {
+    /// Publishes `data` on `channel` and keeps it as the channel's last message. The lock is held while
+    /// publishing, so a subscriber is sent either this message live or it latched, never an older one
+    /// after it.
+    fn publish(&self, channel: &Arc<RawChannel>, data: &[u8], log_time: u64) {
+        let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
+        channel.log_with_meta(
+            data,
+            PartialMetadata {
+                log_time: Some(log_time),
+            },
+        );
+        last.insert(
+            u64::from(channel.id()),
+            Latched {
+                channel: channel.clone(),
+                data: data.to_vec(),
+                log_time,
+            },
+        );
+    }
+}
 
 impl ServerListener for Subscribed {
-    fn on_subscribe(&self, _client: Client, _channel: ChannelView) {
-        self.0.store(true, Ordering::SeqCst);
+    fn on_subscribe(&self, client: Client, channel: ChannelView) {
+        // The server has added the subscription before calling this, so the latched message reaches it.
+        let last = self.last.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(l) = last.get(&u64::from(channel.id())) {
+            l.channel.log_with_meta_to_sink(
+                &l.data,
+                PartialMetadata {
+                    log_time: Some(l.log_time),
+                },
+                client.sink_id(),
+            );
+        }
+        drop(last);
+        self.any.store(true, Ordering::SeqCst);
     }
 }
 
 /// A Foxglove WebSocket server on its own runtime.
 pub struct LiveServer {
     context: Arc<Context>,
-    handle: foxglove::WebSocketServerHandle,
+    /// `None` once stopped.
+    handle: Option<foxglove::WebSocketServerHandle>,
     subscribed: Arc<Subscribed>,
     addr: String,
 }
@@ -68,7 +117,7 @@ impl LiveServer {
         let addr = format!("{host}:{}", handle.port());
         Ok(Self {
             context,
-            handle,
+            handle: Some(handle),
             subscribed,
             addr,
         })
@@ -81,13 +130,49 @@ impl LiveServer {
 
     /// Connected clients.
     pub fn clients(&self) -> usize {
-        self.handle.client_count()
+        self.handle.as_ref().map_or(0, |h| h.client_count())
     }
 
-    /// Stops serving.
-    pub fn stop(self) {
-        drop(self.handle.stop());
+    /// Stops serving: clients are sent a close frame, and given up to two seconds to answer it, instead of
+    /// seeing their connection reset.
+    pub fn stop(mut self) {
+        self.shutdown();
     }
+
+    fn shutdown(&mut self) {
+        let Some(handle) = self.handle.take() else {
+            return;
+        };
+        let shutdown = handle.stop();
+        let (done, wait) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            shutdown.wait_blocking();
+            let _ = done.send(());
+        });
+        let _ = wait.recv_timeout(Duration::from_secs(2));
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+/// A live channel like the recording's `spec`.
+fn live_channel(
+    context: &Arc<Context>,
+    spec: &arbornav_record::ChannelSpec,
+) -> Result<Arc<RawChannel>, String> {
+    let mut builder = ChannelBuilder::new(spec.topic.clone())
+        .context(context)
+        .message_encoding(spec.message_encoding.clone());
+    if let Some(s) = &spec.schema {
+        builder = builder.schema(s.clone());
+    }
+    builder
+        .build_raw()
+        .map_err(|e| format!("{}: {e}", spec.topic))
 }
 
 /// An [`EventSink`] that records an episode and publishes each completed part of the recording live.
@@ -96,8 +181,8 @@ pub struct LiveSink {
     path: PathBuf,
     context: Arc<Context>,
     subscribed: Arc<Subscribed>,
-    /// Channels by the recording's channel id.
-    channels: BTreeMap<u16, Arc<RawChannel>>,
+    /// Live channels by topic: every channel of the recording, advertised from the start.
+    channels: BTreeMap<String, Arc<RawChannel>>,
     /// Messages of the recording already published.
     published: usize,
     pace: Option<Duration>,
@@ -119,17 +204,29 @@ impl LiveSink {
         wait_for_client: Duration,
         temp: Option<tempfile::TempDir>,
     ) -> Self {
+        let mut channels = BTreeMap::new();
+        let mut error = None;
+        for spec in recorder.channels() {
+            match live_channel(&server.context, &spec) {
+                Ok(c) => {
+                    channels.insert(spec.topic, c);
+                }
+                Err(e) => {
+                    error.get_or_insert(e);
+                }
+            }
+        }
         Self {
             path: recorder.path().to_path_buf(),
             recorder,
             context: server.context.clone(),
             subscribed: server.subscribed.clone(),
-            channels: BTreeMap::new(),
+            channels,
             published: 0,
             pace,
             wait_for_client,
             waited: false,
-            error: None,
+            error,
             _temp: temp,
         }
     }
@@ -172,31 +269,24 @@ impl LiveSink {
                 continue;
             }
             self.published = i + 1;
-            let channel = match self.channels.get(&message.channel.id) {
+            let channel = match self.channels.get(&message.channel.topic) {
                 Some(c) => c.clone(),
                 None => {
                     let c = &message.channel;
-                    let mut builder = ChannelBuilder::new(c.topic.clone())
-                        .context(&self.context)
-                        .message_encoding(c.message_encoding.clone());
-                    if let Some(s) = &c.schema {
-                        builder = builder.schema(Schema::new(
-                            s.name.clone(),
-                            s.encoding.clone(),
-                            s.data.to_vec(),
-                        ));
-                    }
-                    let raw = builder.build_raw().map_err(|e| e.to_string())?;
-                    self.channels.insert(c.id, raw.clone());
+                    let spec = arbornav_record::ChannelSpec {
+                        topic: c.topic.clone(),
+                        message_encoding: c.message_encoding.clone(),
+                        schema: c.schema.as_ref().map(|s| {
+                            Schema::new(s.name.clone(), s.encoding.clone(), s.data.to_vec())
+                        }),
+                    };
+                    let raw = live_channel(&self.context, &spec)?;
+                    self.channels.insert(c.topic.clone(), raw.clone());
                     raw
                 }
             };
-            channel.log_with_meta(
-                &message.data,
-                PartialMetadata {
-                    log_time: Some(message.log_time),
-                },
-            );
+            self.subscribed
+                .publish(&channel, &message.data, message.log_time);
         }
         Ok(())
     }
@@ -207,7 +297,7 @@ impl LiveSink {
         }
         self.waited = true;
         let until = Instant::now() + self.wait_for_client;
-        while !self.subscribed.0.load(Ordering::SeqCst) && Instant::now() < until {
+        while !self.subscribed.any.load(Ordering::SeqCst) && Instant::now() < until {
             std::thread::sleep(Duration::from_millis(20));
         }
     }

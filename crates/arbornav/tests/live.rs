@@ -1,6 +1,6 @@
 //! `arbornav run --live`: a WebSocket client speaking the Foxglove protocol (`foxglove.sdk.v1`) connects, subscribes to every
-//! advertised channel, and receives a `foxglove.SceneUpdate` on `/scene` and a primitive-tree message on
-//! `/tree` before the episode's summary arrives.
+//! advertised channel, and receives `foxglove.SceneUpdate`s on `/scene` while the episode runs, a primitive-tree
+//! message on `/tree`, and the episode's summary; then the server closes the connection cleanly.
 
 use futures::{SinkExt, StreamExt};
 use std::collections::BTreeMap;
@@ -26,7 +26,7 @@ async fn live_view_serves_scene_and_tree_while_the_episode_runs() {
             "--method",
             "tree",
             "--pace-ms",
-            "150",
+            "300",
         ],
         None,
     )
@@ -92,15 +92,18 @@ async fn watch(args: &[&str], last: Option<&str>) {
     // channel id -> (topic, schema name); subscription id -> channel id
     let mut channels: BTreeMap<u64, (String, String)> = BTreeMap::new();
     let mut subscriptions: BTreeMap<u32, u64> = BTreeMap::new();
-    let (mut scene, mut tree, mut summary_first) = (false, false, false);
-    while !(scene && tree) {
+    // What arrived, in order: (topic, payload).
+    let mut arrived: Vec<(String, Vec<u8>)> = Vec::new();
+    // Until the summary arrives, or the server closes the connection after it.
+    while !arrived.iter().any(|(t, _)| t == "/summary") {
         let left = deadline.saturating_duration_since(Instant::now());
-        let msg = tokio::time::timeout(left, ws.next())
+        let Some(msg) = tokio::time::timeout(left, ws.next())
             .await
             .expect("timed out waiting for live messages")
-            .expect("the server closed the connection")
-            .unwrap();
-        match msg {
+        else {
+            break;
+        };
+        match msg.unwrap() {
             Message::Text(text) => {
                 let v: serde_json::Value = serde_json::from_str(&text).unwrap();
                 if v["op"] == "advertise" {
@@ -134,29 +137,35 @@ async fn watch(args: &[&str], last: Option<&str>) {
                 else {
                     continue;
                 };
-                match topic.as_str() {
-                    "/scene" if schema == "foxglove.SceneUpdate" => scene = true,
-                    "/tree" => {
-                        let payload: serde_json::Value =
-                            serde_json::from_slice(&bytes[13..]).unwrap();
-                        assert!(payload["nodes"].is_array(), "{payload}");
-                        tree = true;
-                    }
-                    "/summary" if !(scene && tree) => summary_first = true,
-                    _ => {}
+                if topic == "/scene" {
+                    assert_eq!(schema, "foxglove.SceneUpdate");
                 }
+                arrived.push((topic.clone(), bytes[13..].to_vec()));
             }
+            Message::Close(_) => break,
             _ => {}
         }
-        assert!(
-            !summary_first,
-            "the episode ended before a scene and a tree arrived"
-        );
     }
+    let topics: Vec<&str> = arrived.iter().map(|(t, _)| t.as_str()).collect();
+    // The episode waits at its start for a subscriber, so the client sees the scene change while the episode
+    // runs: several scene updates before the summary, not one replayed after it.
+    let summary_at = topics.iter().position(|t| *t == "/summary");
+    let scenes_before = topics[..summary_at.unwrap_or(topics.len())]
+        .iter()
+        .filter(|t| **t == "/scene")
+        .count();
     assert!(
-        child.try_wait().unwrap().is_none(),
-        "the episode should still be running"
+        scenes_before >= 2,
+        "scene updates before the summary: {topics:?}"
     );
+    // The tree channel appears after the start; a client subscribing to it then is sent its last message.
+    let tree = arrived
+        .iter()
+        .find(|(t, _)| t == "/tree")
+        .unwrap_or_else(|| panic!("no tree arrived: {topics:?}"));
+    let payload: serde_json::Value = serde_json::from_slice(&tree.1).unwrap();
+    assert!(payload["nodes"].is_array(), "{payload}");
+    assert!(summary_at.is_some(), "no summary arrived: {topics:?}");
     let status = child.wait().unwrap();
     let mut err = String::new();
     if let Some(mut e) = child.stderr.take() {
