@@ -520,32 +520,45 @@ pub fn unseen_cells(
             {
                 continue;
             }
-            let seen = poses.iter().any(|(p, yaw)| {
-                let from = p.xy();
-                let d = c - from;
-                let dist = d.length();
-                if dist > spec.sensing_range_m {
-                    return false;
-                }
-                if dist > 1e-6 && half_fov < std::f64::consts::PI - 1e-9 {
-                    let bearing = arbornav_core::wrap_angle(d.y.atan2(d.x) - yaw);
-                    if bearing.abs() > half_fov {
-                        return false;
-                    }
-                }
-                let eye = p.z + spec.height_m;
-                !belief.objects.iter().any(|o| {
-                    !o.footprint.contains(from)
-                        && segment_entry(from, c, &o.footprint)
-                            .is_some_and(|t| o.top_m() > eye - (eye - SEEN_TARGET_Z_M) * t)
-                })
-            });
+            let seen = poses
+                .iter()
+                .any(|pose| covers(*pose, c, belief, spec, half_fov));
             if !seen {
                 out.push([cm(c.x), cm(c.y)]);
             }
         }
     }
     out
+}
+
+/// Whether a pose (footprint centre with level, heading) covers the point `c`: within the sensing range and
+/// the field of view (`half_fov`, radians), and not hidden behind an object of `belief` whose estimated top
+/// is above the line from the eye to a low object over `c` (the rule of [`unseen_cells`]).
+pub fn covers(
+    (p, yaw): (Vec3, f64),
+    c: Vec2,
+    belief: &SceneModel,
+    spec: &RobotSpec,
+    half_fov: f64,
+) -> bool {
+    let from = p.xy();
+    let d = c - from;
+    let dist = d.length();
+    if dist > spec.sensing_range_m {
+        return false;
+    }
+    if dist > 1e-6 && half_fov < std::f64::consts::PI - 1e-9 {
+        let bearing = arbornav_core::wrap_angle(d.y.atan2(d.x) - yaw);
+        if bearing.abs() > half_fov {
+            return false;
+        }
+    }
+    let eye = p.z + spec.height_m;
+    !belief.objects.iter().any(|o| {
+        !o.footprint.contains(from)
+            && segment_entry(from, c, &o.footprint)
+                .is_some_and(|t| o.top_m() > eye - (eye - SEEN_TARGET_Z_M) * t)
+    })
 }
 
 /// Where the segment from `a` to `b` first enters `r`, as a fraction of its length (slab method).

@@ -9,7 +9,8 @@
 //! * **proposer**: the shortest plans of [`shortest_plans`] on the belief; the best one first, then K − 1
 //!   sampled (seeded by the request's `seed`) among the near-best, so the K proposals differ but the first
 //!   guess is always the obvious one. When no plan reaches the goal on the belief, it explores: walk beside
-//!   the goal, pushing one box out of the way first if needed, to see more.
+//!   the goal, pushing one box out of the way first if needed, to see more; when nothing around the goal
+//!   is left to see, walk so as to end facing the cells no observation has covered (`unseen_m`).
 //! * **evaluator**: r(n) = progress − difficulty (push 0.25, climb 0.1, walk 0.05, plus 0.01 per second the
 //!   primitive takes in the belief model; a climb earns 0.3 × its rise / goal height), and executable =
 //!   [`SceneModel::check`] in the belief state the node's ancestors leave.
@@ -246,6 +247,7 @@ impl OfflineModel {
             .filter(|o| {
                 o.kind == arbornav_core::ObjectKind::Box
                     && o.sigma_m >= 0.02
+                    && o.movable != Some(arbornav_core::Movability::Immovable)
                     && !is_banned_object(&o.id, failed)
             })
             .map(|o| (Vec2::new(o.at_m[0], o.at_m[1]).distance(here), o.id.clone()))
@@ -253,7 +255,12 @@ impl OfflineModel {
             .collect();
         uncertain.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
         let uncertain: Vec<ObjectId> = uncertain.into_iter().map(|(_, id)| id).collect();
-        explore(belief, goal, &uncertain)
+        let unseen: Vec<Vec2> = scene
+            .unseen_m
+            .iter()
+            .map(|c| Vec2::new(c[0], c[1]))
+            .collect();
+        explore(belief, goal, &uncertain, &unseen)
             .into_iter()
             .filter(|p| allowed(p) && p.len() <= max_steps as usize)
             .collect()
@@ -409,23 +416,33 @@ fn is_banned_object(id: &ObjectId, failed: &[FailedFact]) -> bool {
 }
 
 /// Whether a primitive should not be tried from here: it already failed from here, or it pushes a box
-/// that could not be pushed from here (immovable, or its way blocked or unreachable).
+/// that could not be pushed from here (its way blocked or unreachable), or a box that did not move when
+/// pushed from anywhere (immovable is a property of the box, not of where the robot stood), or the very
+/// push that was blocked from anywhere (what blocks a box's way does not depend on where the robot stood).
 fn is_banned(p: &Primitive, failed: &[FailedFact]) -> bool {
-    failed.iter().filter(|f| f.here).any(|f| {
-        f.p.key() == p.key()
-            || match (&f.p, p) {
-                (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
-                    a == b
-                        && matches!(
-                            f.why,
-                            FailureReason::Immovable
-                                | FailureReason::Blocked
-                                | FailureReason::Unreachable
-                        )
+    let anywhere = |f: &FailedFact| match (&f.p, p) {
+        (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
+            (a == b && f.why == FailureReason::Immovable)
+                || (f.why == FailureReason::Blocked && f.p.key() == p.key())
+        }
+        _ => false,
+    };
+    failed.iter().any(anywhere)
+        || failed.iter().filter(|f| f.here).any(|f| {
+            f.p.key() == p.key()
+                || match (&f.p, p) {
+                    (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
+                        a == b
+                            && matches!(
+                                f.why,
+                                FailureReason::Immovable
+                                    | FailureReason::Blocked
+                                    | FailureReason::Unreachable
+                            )
+                    }
+                    _ => false,
                 }
-                _ => false,
-            }
-    })
+        })
 }
 
 fn join_ids(ids: &[ObjectId]) -> String {
@@ -474,10 +491,199 @@ fn pick<'a>(plans: &'a [Plan], k: usize, rng: &mut ChaCha8Rng) -> Vec<&'a Plan> 
     out
 }
 
-/// Plans that do not reach the goal but move the robot to see more: walk beside the goal (a side it is not
-/// already at), or push one box out of the way first; when the goal has not been seen at all, walk towards
-/// the middle of the area. Sorted by (length, time, key).
-fn explore(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<Plan> {
+/// Fewest unseen cells an exploring plan must bring into view for what it would reveal to decide.
+const LOOK_MIN_CELLS: usize = 3;
+/// Most look walks checked on the belief per proposal (each check is a path search).
+const LOOK_CHECKS: usize = 8;
+/// Most candidate points scored for a look (the grid is coarsened to stay under it).
+const LOOK_POINTS: f64 = 400.0;
+/// Seconds added to a plan's duration when rating what it reveals per second (so that a look of a few
+/// cells right here does not outrank a wide one a little farther).
+const LOOK_OVERHEAD_S: f64 = 5.0;
+
+/// Plans that do not reach the goal but move the robot to see more.
+///
+/// Beside the goal with a box whose estimate is uncertain: walk to look at that box from closer. Otherwise
+/// the plans of [`explore_around`] (walks around the goal, a push to clear the way, a walk towards the
+/// middle) together with [`look_walks`] (a walk that ends facing cells of the area no observation has
+/// covered yet, `unseen`), rated by how many unseen cells their end pose covers per second; when no plan
+/// would reveal [`LOOK_MIN_CELLS`] cells (or nothing is unseen) the order of [`explore_around`] stands.
+fn explore(
+    belief: &SceneModel,
+    goal: &ObjectId,
+    uncertain: &[ObjectId],
+    unseen: &[Vec2],
+) -> Vec<Plan> {
+    let closer = look_closer(belief, goal, uncertain);
+    if !closer.is_empty() {
+        return closer;
+    }
+    let around = explore_around(belief, goal);
+    if unseen.is_empty() || belief.robot.standing_on.is_some() {
+        return around;
+    }
+    let unseen = &weighted(belief, goal, unseen);
+    let mut rated: Vec<(usize, Plan)> = around
+        .into_iter()
+        .map(|p| {
+            let gain = end_state(belief, &p).map_or(0, |m| revealed(&m, unseen));
+            (gain, p)
+        })
+        .collect();
+    // The goal's surroundings first: while a walk around it (or a push clearing the way there) still reveals
+    // something, those plans, in their own order (what stands by the goal is what a stair is built from, and
+    // a push that clears the way there is progress too). Only when none would, walks to wherever the unseen
+    // part of the area is.
+    if rated.iter().any(|(gain, _)| *gain >= LOOK_MIN_CELLS) {
+        return rated.into_iter().map(|(_, p)| p).collect();
+    }
+    rated.extend(look_walks(belief, unseen));
+    if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
+        return rated.into_iter().map(|(_, p)| p).collect();
+    }
+    let rate = |(gain, p): &(usize, Plan)| *gain as f64 / (p.cost_s.max(0.0) + LOOK_OVERHEAD_S);
+    rated.sort_by(|a, b| {
+        rate(b)
+            .total_cmp(&rate(a))
+            .then(a.1.len().cmp(&b.1.len()))
+            .then(a.1.cost_s.total_cmp(&b.1.cost_s))
+            .then_with(|| a.1.key().cmp(&b.1.key()))
+    });
+    let mut out: Vec<Plan> = Vec::with_capacity(rated.len());
+    for (_, p) in rated {
+        if !out.iter().any(|q| q.key() == p.key()) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// The belief after `plan`, if every step of it runs on the belief.
+fn end_state(belief: &SceneModel, plan: &Plan) -> Option<SceneModel> {
+    let mut m = belief.clone();
+    for p in &plan.primitives {
+        m.apply(p).ok()?;
+    }
+    Some(m)
+}
+
+/// How many of the `unseen` cells the robot of `m` covers from where it stands, facing where it faces.
+fn revealed(m: &SceneModel, unseen: &[(Vec2, usize)]) -> usize {
+    seen_from(m, unseen, (m.robot.position_m, m.robot.yaw_rad))
+}
+
+/// The weights of the `unseen` cells a robot at `pose` would cover.
+fn seen_from(m: &SceneModel, unseen: &[(Vec2, usize)], pose: (arbornav_core::Vec3, f64)) -> usize {
+    let half_fov = m.robot_spec.fov_deg.to_radians() / 2.0;
+    unseen
+        .iter()
+        .filter(|(c, _)| crate::facts::covers(pose, *c, m, &m.robot_spec, half_fov))
+        .map(|(_, w)| w)
+        .sum()
+}
+
+/// How far from the goal's footprint an unseen cell counts as the goal's surroundings, metres.
+const GOAL_SURROUNDINGS_M: f64 = 2.0;
+/// The weight of an unseen cell in the goal's surroundings (others weigh 1): a box standing by the goal is
+/// the cheapest stair, and what hides behind the goal is hidden from most places.
+const GOAL_SURROUNDINGS_WEIGHT: usize = 3;
+
+/// The unseen cells with their weights.
+fn weighted(belief: &SceneModel, goal: &ObjectId, unseen: &[Vec2]) -> Vec<(Vec2, usize)> {
+    let goal = belief.object(goal);
+    unseen
+        .iter()
+        .map(|c| {
+            let near =
+                goal.is_some_and(|g| g.footprint.distance_to_point(*c) <= GOAL_SURROUNDINGS_M);
+            (*c, if near { GOAL_SURROUNDINGS_WEIGHT } else { 1 })
+        })
+        .collect()
+}
+
+/// Walks that end facing unseen cells: points of a grid over the area, rated first by the cells a robot
+/// there would cover facing the way it walked (a straight line from here), then the best
+/// [`LOOK_CHECKS`] checked on the belief and rated by the pose the walk really ends in (a path ends facing
+/// along its last leg). Each with the number of cells it reveals, at least [`LOOK_MIN_CELLS`].
+fn look_walks(belief: &SceneModel, unseen: &[(Vec2, usize)]) -> Vec<(usize, Plan)> {
+    let here = belief.robot.position_m;
+    let (lo, hi) = (belief.bounds.min, belief.bounds.max);
+    let step = (((hi.x - lo.x) * (hi.y - lo.y)).max(0.0) / LOOK_POINTS)
+        .sqrt()
+        .max(1.0);
+    let speed = belief.robot_spec.walk_speed_m_s.max(0.1);
+    let mut candidates: Vec<(f64, Vec2)> = grid_points(belief, step)
+        .into_iter()
+        .filter(|p| {
+            p.distance(here.xy()) > 1.0 && !belief.objects.iter().any(|o| o.footprint.contains(*p))
+        })
+        .filter_map(|p| {
+            let d = p - here.xy();
+            let pose = (arbornav_core::Vec3::new(p.x, p.y, here.z), d.y.atan2(d.x));
+            let gain = seen_from(belief, unseen, pose);
+            (gain >= LOOK_MIN_CELLS)
+                .then(|| (gain as f64 / (d.length() / speed + LOOK_OVERHEAD_S), p))
+        })
+        .collect();
+    candidates.sort_by(|a, b| {
+        b.0.total_cmp(&a.0)
+            .then(a.1.x.total_cmp(&b.1.x))
+            .then(a.1.y.total_cmp(&b.1.y))
+    });
+    candidates
+        .into_iter()
+        .take(LOOK_CHECKS)
+        .filter_map(|(_, p)| {
+            let walk = Primitive::walk_to(Target::point(p.x, p.y));
+            let e = belief.check(&walk).ok()?;
+            let gain = seen_from(belief, unseen, (e.robot.position_m, e.robot.yaw_rad));
+            (gain >= LOOK_MIN_CELLS).then(|| {
+                (
+                    gain,
+                    Plan {
+                        primitives: vec![walk],
+                        cost_s: e.duration_s,
+                    },
+                )
+            })
+        })
+        .collect()
+}
+
+/// Beside the goal and still no plan: walks to look closer at the first uncertain box that has a reachable
+/// side (instead of circling the goal), by time. Empty otherwise.
+fn look_closer(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<Plan> {
+    let here = belief.robot.position_m.xy();
+    let mut out: Vec<Plan> = Vec::new();
+    let beside_goal = belief
+        .object(goal)
+        .is_some_and(|g| g.footprint.distance_to_point(here) <= belief.robot_spec.reach_m);
+    if !beside_goal || belief.robot.standing_on.is_some() {
+        return out;
+    }
+    for id in uncertain {
+        out.extend(Side::ALL.iter().filter_map(|s| {
+            let w = Primitive::walk_to(Target::beside(id.clone(), *s));
+            belief.check(&w).ok().map(|e| Plan {
+                primitives: vec![w],
+                cost_s: e.duration_s,
+            })
+        }));
+        if !out.is_empty() {
+            break;
+        }
+    }
+    out.sort_by(|a, b| {
+        a.cost_s
+            .total_cmp(&b.cost_s)
+            .then_with(|| a.key().cmp(&b.key()))
+    });
+    out
+}
+
+/// Walk beside the goal (a side it is not already at), or push one box out of the way first; when the goal
+/// has not been seen at all, walk towards the middle of the area. Sorted by (length, time, key).
+fn explore_around(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
     let moves_away = |e: &arbornav_core::Effect| e.robot.position_m.xy().distance(here) > 0.3;
     let mut out: Vec<Plan> = Vec::new();
@@ -489,37 +695,6 @@ fn explore(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<
         let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
         out.extend(walk_towards(belief, centroid, 1.0, 24));
         return out;
-    }
-    // Already beside the goal and still no plan: go and look closer at an uncertain box instead of
-    // circling the goal.
-    let beside_goal = belief
-        .object(goal)
-        .is_some_and(|g| g.footprint.distance_to_point(here) <= belief.robot_spec.reach_m);
-    if beside_goal && belief.robot.standing_on.is_none() {
-        for id in uncertain {
-            let look: Vec<Plan> = Side::ALL
-                .iter()
-                .map(|s| Primitive::walk_to(Target::beside(id.clone(), *s)))
-                .filter_map(|w| {
-                    belief.check(&w).ok().map(|e| Plan {
-                        primitives: vec![w],
-                        cost_s: e.duration_s,
-                    })
-                })
-                .collect();
-            if !look.is_empty() {
-                out.extend(look);
-                break;
-            }
-        }
-        if !out.is_empty() {
-            out.sort_by(|a, b| {
-                a.cost_s
-                    .total_cmp(&b.cost_s)
-                    .then_with(|| a.key().cmp(&b.key()))
-            });
-            return out;
-        }
     }
     let walks: Vec<Primitive> = Side::ALL
         .iter()
@@ -713,5 +888,36 @@ impl ChatModel for OfflineModel {
             model: OFFLINE_MODEL_ID.into(),
             endpoint: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn failed(p: Primitive, why: FailureReason, here: bool) -> FailedFact {
+        FailedFact { p, why, here }
+    }
+
+    /// Issue 11, failure class 3: what failed is remembered by what failed and why, not by where the robot
+    /// stood. A blocked push stays banned after the robot has moved (what blocks a box's way does not depend
+    /// on the robot), an immovable box is not pushed anywhere, while a walk that failed elsewhere may be tried
+    /// again from here.
+    #[test]
+    fn failures_are_remembered_by_what_failed_and_why() {
+        let box_a = ObjectId::from("a_box");
+        let push = Primitive::push_to(box_a.clone(), Target::point(3.0, 4.0));
+        let other_push = Primitive::push_to(box_a.clone(), Target::point(5.0, 1.0));
+        let walk = Primitive::walk_to(Target::point(1.0, 1.0));
+        let blocked = [failed(push.clone(), FailureReason::Blocked, false)];
+        assert!(is_banned(&push, &blocked));
+        assert!(!is_banned(&other_push, &blocked));
+        let immovable = [failed(push.clone(), FailureReason::Immovable, false)];
+        assert!(is_banned(&other_push, &immovable));
+        assert!(is_banned_object(&box_a, &immovable));
+        let walked = [failed(walk.clone(), FailureReason::Blocked, false)];
+        assert!(!is_banned(&walk, &walked));
+        let walked_here = [failed(walk.clone(), FailureReason::Blocked, true)];
+        assert!(is_banned(&walk, &walked_here));
     }
 }
