@@ -389,6 +389,20 @@ impl OfflineModel {
                 }
             }
         }
+        // A node left without any of its children, all pruned now, is a dead end unless it ends on the goal
+        // itself: a stair whose last climb was refuted is not worth its first steps (a climb onto a box that
+        // turned out too low strands the robot there). Deepest first, so that a chain goes at once.
+        let reaches_goal = |m: &SceneModel| m.robot.standing_on.as_ref() == Some(&f.scene.goal);
+        for n in nodes.iter().rev() {
+            let alive = states.get(&n.id.0).and_then(Option::as_ref);
+            let mut children = nodes.iter().filter(|c| c.parent == n.id).peekable();
+            let orphaned = children.peek().is_some()
+                && children.all(|c| states.get(&c.id.0).is_none_or(Option::is_none));
+            if alive.is_some_and(|m| orphaned && !reaches_goal(m)) {
+                prune.push(n.id.0);
+                states.insert(n.id.0, None);
+            }
+        }
         let existing: BTreeSet<String> = paths
             .iter()
             .filter(|(id, _)| states.get(id).is_some_and(Option::is_some))

@@ -67,3 +67,25 @@ async fn a_box_behind_the_robot_is_found_and_immovable_boxes_are_not_pushed_twic
     }
     assert!(successes >= 9, "{successes}/10 episodes reached the goal");
 }
+
+/// Class 2: a box that looked like a stair from afar is revised to too low after it was pushed beside the
+/// platform. The whole branch that needed it goes, not only its last climb: the robot never climbs the low
+/// box to be stranded there.
+#[tokio::test]
+async fn a_revised_stair_prunes_its_whole_branch() {
+    let s = scene("low-box-looks-high.toml");
+    let mut successes = 0;
+    for seed in 0..10 {
+        let (summary, executed) = run(&s, seed).await;
+        successes += u32::from(summary.success);
+        assert!(
+            summary.success
+                || !executed.iter().any(
+                    |(p, f)| matches!(p, Primitive::ClimbOnto { object } if object.as_str() == "teal_box")
+                        && f.is_none()
+                ),
+            "seed {seed}: stranded on the low box: {executed:?}"
+        );
+    }
+    assert!(successes >= 9, "{successes}/10 episodes reached the goal");
+}
