@@ -135,6 +135,13 @@ pub struct Infeasible {
     /// Time the failed attempt took, seconds: 0 when the controller refuses at once, the approach walk and
     /// the pushing attempt for an immovable box.
     pub duration_s: f64,
+    /// The objects that stood in the way, as data (sorted, no repeats): what a pushed box would hit or
+    /// overlap, what is in the robot's way or too close to where it must stand; exactly those the detail
+    /// names (for a push refused on every route, those of the first route tried, the straight one). Whoever
+    /// shows the failure decides what to tell of them (an environment hides the names of unseen ones, and
+    /// remembers them as met).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub blockers: Vec<ObjectId>,
 }
 
 impl Infeasible {
@@ -143,12 +150,30 @@ impl Infeasible {
             reason,
             detail: detail.into(),
             duration_s: 0.0,
+            blockers: Vec::new(),
         }
+    }
+
+    /// The same failure, with `id` among what stood in the way.
+    pub fn blocked_by(mut self, id: &ObjectId) -> Self {
+        self.blockers.push(id.clone());
+        self.blockers.sort();
+        self.blockers.dedup();
+        self
     }
 }
 
 fn fail<T>(reason: FailureReason, detail: impl Into<String>) -> Result<T, Infeasible> {
     Err(Infeasible::new(reason, detail))
+}
+
+/// [`fail`], naming `by` as what stood in the way.
+fn fail_by<T>(
+    reason: FailureReason,
+    detail: impl Into<String>,
+    by: &ObjectId,
+) -> Result<T, Infeasible> {
+    Err(Infeasible::new(reason, detail).blocked_by(by))
 }
 
 /// A world of axis-aligned objects, a feasible area and a robot, on which primitives can be checked and
@@ -477,18 +502,19 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             );
         }
         if let Some(k) = self.occ().containing(goal) {
-            let id = m
-                .objects
-                .get(k)
-                .map(|o| o.id.as_str())
-                .unwrap_or("an object");
-            return fail(
+            let by = m.objects.get(k).map(|o| o.id.clone());
+            let id = by.as_ref().map_or("an object", ObjectId::as_str);
+            let e = Infeasible::new(
                 FailureReason::Blocked,
                 format!(
                     "{} is too close to {id} for the robot to stand there",
                     fmt_pt(goal)
                 ),
             );
+            return Err(match &by {
+                Some(by) => e.blocked_by(by),
+                None => e,
+            });
         }
         let Some((len, path)) = self.robot_walk(goal) else {
             return fail(
@@ -571,9 +597,10 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             .enumerate()
             .find(|(k, o)| *k != bi && o.footprint.overlaps(&final_rect, TOUCH_EPS_M))
         {
-            return fail(
+            return fail_by(
                 FailureReason::Blocked,
                 format!("{object} would overlap {} at {}", o.1.id, fmt_pt(to)),
+                &o.1.id,
             );
         }
         let d = to - from;
@@ -634,6 +661,7 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                     compass(first_dir)
                 ),
                 duration_s: route.first_walk_s + PUSH_ATTEMPT_S,
+                blockers: Vec::new(),
             });
         }
         let mut robot = m.robot.clone();
@@ -713,9 +741,10 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
                 *k != bi && convex_overlaps_rect(&hull, &tolerated(&o.footprint, &b.footprint))
             }) {
-                return fail(
+                return fail_by(
                     FailureReason::Blocked,
                     format!("{} would hit {} on its way {dir}", b.id, o.1.id),
+                    &o.1.id,
                 );
             }
             if !grid.disc_in_area(approach) {
@@ -727,23 +756,25 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
                 *k != bi && crate::grid::strictly_inside(&o.footprint.inflate(r), approach)
             }) {
-                return fail(
+                return fail_by(
                     FailureReason::Unreachable,
                     format!(
                         "no room behind {} to push it {dir}: {} is in the way",
                         b.id, o.1.id
                     ),
+                    &o.1.id,
                 );
             }
             if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
                 *k != bi && segment_hits_rect(approach, robot_end, &o.footprint.inflate(r))
             }) {
-                return fail(
+                return fail_by(
                     FailureReason::Blocked,
                     format!(
                         "the robot would hit {} while pushing {} {dir}",
                         o.1.id, b.id
                     ),
+                    &o.1.id,
                 );
             }
             if !grid.disc_sweep_in_area(approach, robot_end) {

@@ -264,6 +264,18 @@ fn pushes_are_blocked_by_other_objects_and_the_area() {
         reason(&m, &Primitive::push_to("red_box", Target::point(4.8, 2.5))),
         FailureReason::Blocked
     );
+    // what stood in the way is data, not only words of the detail
+    for to in [Target::point(7.0, 2.5), Target::point(4.8, 2.5)] {
+        let e = m.check(&Primitive::push_to("red_box", to)).unwrap_err();
+        assert_eq!(e.blockers, vec![ObjectId::new("blue_box")], "{e}");
+        assert!(e.detail.contains("blue_box"), "{e}");
+    }
+    assert!(
+        m.check(&Primitive::push_to("red_box", Target::point(9.0, 2.5)))
+            .unwrap_err()
+            .blockers
+            .is_empty()
+    );
     // outside the area, and partly outside it
     assert_eq!(
         reason(&m, &Primitive::push_to("red_box", Target::point(9.0, 2.5))),

@@ -100,9 +100,7 @@ impl PerfectEnv {
                     .objects()
                     .map(|o| o.id.clone())
                     .filter(|id| !self.perception.knows(id))
-                    .filter(|id| {
-                        replace_word(&infeasible.detail, id.as_str(), "") != infeasible.detail
-                    })
+                    .filter(|id| infeasible.blockers.contains(id))
                     .collect();
                 for id in met {
                     self.perception
