@@ -230,8 +230,9 @@ pub struct SceneModel {
     pub walk_cell_m: f64,
 }
 
-/// Compass words for a direction.
-pub(crate) fn compass(u: Vec2) -> &'static str {
+/// Compass words for a direction (eight points; within about 11° of an axis it is that axis): the one
+/// wording of directions in every failure and success detail, whichever controller writes it.
+pub fn compass(u: Vec2) -> &'static str {
     let (ax, ay) = (u.x.abs(), u.y.abs());
     if ay < 0.2 * ax {
         if u.x > 0.0 { "east" } else { "west" }

@@ -43,7 +43,7 @@ mod task;
 pub use env::{BodySnapshot, Environment, WorldSnapshot};
 pub use feasibility::{
     BESIDE_MARGIN_M, CLIMB_DURATION_S, Effect, Infeasible, ModelObject, NOISE_OVERLAP_M,
-    PUSH_ATTEMPT_S, PUSH_GAP_M, SceneModel, WALK_CELL_M,
+    PUSH_ATTEMPT_S, PUSH_GAP_M, SceneModel, WALK_CELL_M, compass,
 };
 pub use geometry::{
     Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, point_in_polygon,

@@ -717,7 +717,7 @@ impl PhysicsEnv {
                         FailureReason::Blocked,
                         format!(
                             "pushed {object} {} but it is jammed against {other}",
-                            compass(dir)
+                            arbornav_core::compass(dir)
                         ),
                     ));
                 }
@@ -734,7 +734,7 @@ impl PhysicsEnv {
                         format!(
                             "pushed {object} {} but it stopped moving {d:.2} m short of its target: it is \
                              movable (it has moved) and held by {held_by}",
-                            compass(dir)
+                            arbornav_core::compass(dir)
                         ),
                     ));
                 }
@@ -744,7 +744,7 @@ impl PhysicsEnv {
                     FailureReason::Immovable,
                     format!(
                         "pushed {object} {} from its {side} side for {:.0} s but it did not move: it is immovable",
-                        compass(dir),
+                        arbornav_core::compass(dir),
                         self.config.immovable_after_s
                     ),
                 ));
@@ -1101,16 +1101,6 @@ fn side_facing(outward: Vec2) -> arbornav_core::Side {
         .copied()
         .max_by(|a, b| outward.dot(a.normal()).total_cmp(&outward.dot(b.normal())))
         .unwrap_or(arbornav_core::Side::West)
-}
-
-fn compass(u: Vec2) -> &'static str {
-    if u.x.abs() >= u.y.abs() {
-        if u.x >= 0.0 { "east" } else { "west" }
-    } else if u.y >= 0.0 {
-        "north"
-    } else {
-        "south"
-    }
 }
 
 impl Environment for PhysicsEnv {
