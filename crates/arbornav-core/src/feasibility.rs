@@ -102,7 +102,7 @@ impl ModelObject {
     /// Half the footprint's extent along the unit direction `u` (its support distance).
     pub fn half_extent_along(&self, u: Vec2) -> f64 {
         let s = self.footprint.size();
-        (u.x.abs() * s.x + u.y.abs() * s.y) / 2.0
+        crate::geometry::half_extent_along(s.x, s.y, u)
     }
 }
 

@@ -240,6 +240,12 @@ pub fn distance_to_polygon_boundary(p: Vec2, poly: &[Vec2]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Half the extent along the unit direction `u` of an axis-aligned footprint `size_x` × `size_y` (its
+/// support distance), metres: how far the footprint reaches from its centre towards `u`.
+pub fn half_extent_along(size_x: f64, size_y: f64, u: Vec2) -> f64 {
+    (u.x.abs() * size_x + u.y.abs() * size_y) / 2.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

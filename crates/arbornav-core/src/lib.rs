@@ -46,8 +46,8 @@ pub use feasibility::{
     PUSH_ATTEMPT_S, PUSH_GAP_M, SceneModel, WALK_CELL_M, compass,
 };
 pub use geometry::{
-    Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, point_in_polygon,
-    wrap_angle,
+    Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, half_extent_along,
+    point_in_polygon, wrap_angle,
 };
 pub use ids::{NodeId, ObjectId};
 pub use object::{Movability, ObjectKind, PerceivedObject, colour_rgb};

@@ -16,9 +16,10 @@
 //! be), left the feasible area, too high (the body could not step up), or timeout. A failed primitive leaves
 //! the world as the attempt left it. The planner sees only the task and the observations.
 
-use crate::skill::{SUBSTEPS, SkillGoal, half_extent_along};
+use crate::skill::{SUBSTEPS, SkillGoal};
 use crate::train::command_of_action;
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
+use arbornav_core::half_extent_along;
 use arbornav_core::{
     Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
     Primitive, Rect, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, WorldSnapshot,

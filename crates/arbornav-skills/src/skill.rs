@@ -150,11 +150,6 @@ pub(crate) fn to_body(v: Vec2, yaw: f64) -> Vec2 {
     Vec2::new(c * v.x + s * v.y, -s * v.x + c * v.y)
 }
 
-/// Half the extent along the unit direction `u` of an axis-aligned footprint `size_x` × `size_y`, metres.
-pub(crate) fn half_extent_along(size_x: f64, size_y: f64, u: Vec2) -> f64 {
-    (u.x.abs() * size_x + u.y.abs() * size_y) / 2.0
-}
-
 fn clip_vec(v: Vec2, max: f64) -> Vec2 {
     let l = v.length();
     if l > max && l > 0.0 { v * (max / l) } else { v }

@@ -6,8 +6,9 @@
 //! stream seeded by `(seed, i)`, so the same seed and the same actions give the same observations and
 //! rewards, whatever the number of threads of the trainer.
 
-use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, half_extent_along, max_episode_steps};
+use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, max_episode_steps};
 use crate::{ACTION_SCALE, PHYSICS_HZ, Policy, SkillError};
+use arbornav_core::half_extent_along;
 use arbornav_core::{ObjectId, ObjectKind, RobotState, SkillKind, Vec2, Vec3};
 use arbornav_sim::{Locomotion, ObjectSpec, Scenario, StartPose, VelocityCommand, World};
 use rand::{RngExt, SeedableRng};
