@@ -38,6 +38,7 @@ mod observation;
 mod outcome;
 mod primitive;
 mod search;
+pub mod seed;
 mod task;
 
 pub use env::{BodySnapshot, Environment, WorldSnapshot};

@@ -452,10 +452,8 @@ fn check_task(task: &TaskSpec) -> Result<(), PlannerError> {
 /// A request seed from the episode seed and the request's index (splitmix64), so that every request of an
 /// episode samples differently and reproducibly; within 0..=2^63 − 1, which every server accepts.
 fn request_seed(seed: u64, index: u64) -> u64 {
-    let mut z = seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    (z ^ (z >> 31)) & arbornav_llm::MAX_SEED
+    use arbornav_core::seed::{GOLDEN_GAMMA, mix64};
+    mix64(seed ^ index.wrapping_mul(GOLDEN_GAMMA)) & arbornav_llm::MAX_SEED
 }
 
 /// The reward the planner assumes for a node the evaluator did not rate.

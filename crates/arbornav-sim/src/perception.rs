@@ -380,19 +380,8 @@ fn sample_points(o: &TruthObject) -> Vec<Vec3> {
 /// A seed for the noise of one object in one observation: SplitMix64 over the episode seed, the id's
 /// FNV-1a hash and the step, so every (seed, object, step) has its own reproducible stream.
 fn stream_seed(seed: u64, id: &str, step: u32) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in id.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    splitmix(splitmix(seed ^ h) ^ u64::from(step))
-}
-
-fn splitmix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    use arbornav_core::seed::{fnv1a64, splitmix64};
+    splitmix64(splitmix64(seed ^ fnv1a64(id.bytes())) ^ u64::from(step))
 }
 
 /// A standard normal draw (Box–Muller; `rand` without `rand_distr`).

@@ -54,22 +54,16 @@ pub struct EpisodeLine {
 /// The seed of one episode: a function of the benchmark seed and the episode's key only, so that an
 /// episode gives the same result whatever order, parallelism or resumption it runs under.
 pub fn episode_seed(base_seed: u64, key: &EpisodeKey) -> u64 {
-    // FNV-1a over the key, then a splitmix64 finaliser mixed with the base seed.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in key
-        .scenario
-        .bytes()
-        .chain([0])
-        .chain(key.method.as_str().bytes())
-        .chain(key.run.to_le_bytes())
-    {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut z = h ^ base_seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    // FNV-1a over the key, then the splitmix64 finaliser mixed with the base seed.
+    use arbornav_core::seed::{GOLDEN_GAMMA, fnv1a64, mix64};
+    let h = fnv1a64(
+        key.scenario
+            .bytes()
+            .chain([0])
+            .chain(key.method.as_str().bytes())
+            .chain(key.run.to_le_bytes()),
+    );
+    mix64(h ^ base_seed.wrapping_mul(GOLDEN_GAMMA))
 }
 
 /// Reads the finished episodes of a previous run. A torn last line (the process was killed while writing
