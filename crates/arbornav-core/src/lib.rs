@@ -54,5 +54,8 @@ pub use object::{Movability, ObjectKind, PerceivedObject, colour_rgb};
 pub use observation::{Observation, RobotState};
 pub use outcome::{FailureReason, SkillOutcome};
 pub use primitive::{Primitive, PrimitiveError, SkillKind, TARGET_GRID_M, Target};
-pub use search::{Plan, SearchLimits, SearchResult, candidate_primitives, shortest_plans};
+pub use search::{
+    Plan, SearchBudget, SearchLimits, SearchResult, SearchStop, candidate_primitives,
+    shortest_plans, shortest_plans_within,
+};
 pub use task::{RobotSpec, TaskSpec};

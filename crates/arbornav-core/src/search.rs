@@ -8,6 +8,7 @@ use crate::{
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
+use std::time::{Duration, Instant};
 
 /// How far and how long [`shortest_plans`] may search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,6 +51,82 @@ impl SearchLimits {
     }
 }
 
+/// A bound on the work of one search beyond [`SearchLimits`], for [`shortest_plans_within`]: how many
+/// primitives it may evaluate against the rules (walks and pushes, the expensive part: each plans a path on
+/// the area grid) and, as a safety net, how long it may run.
+///
+/// The evaluation count is deterministic (the same scene stops at the same point on every machine); the time
+/// limit is not, so a result stopped by it says so ([`SearchStop::Time`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SearchBudget {
+    /// Most primitive evaluations; `None`: unbounded (only [`SearchLimits::max_expansions`] applies).
+    pub max_evaluations: Option<u64>,
+    /// Most wall time; `None`: unbounded.
+    pub time_limit: Option<Duration>,
+}
+
+/// Why a search stopped before it had covered everything ([`SearchResult::stopped`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchStop {
+    /// [`SearchLimits::max_expansions`] states were expanded.
+    Expansions,
+    /// [`SearchBudget::max_evaluations`] primitives were evaluated.
+    Evaluations,
+    /// [`SearchBudget::time_limit`] passed.
+    Time,
+}
+
+impl SearchStop {
+    /// The budget that ran out, in words ("expansion limit", ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SearchStop::Expansions => "expansion limit",
+            SearchStop::Evaluations => "evaluation budget",
+            SearchStop::Time => "time limit",
+        }
+    }
+}
+
+/// Counts evaluations against a [`SearchBudget`].
+struct Meter {
+    evaluations: u64,
+    max_evaluations: u64,
+    deadline: Option<Instant>,
+    stopped: Option<SearchStop>,
+}
+
+impl Meter {
+    fn new(budget: &SearchBudget) -> Self {
+        Self {
+            evaluations: 0,
+            max_evaluations: budget.max_evaluations.unwrap_or(u64::MAX),
+            deadline: budget
+                .time_limit
+                .and_then(|t| Instant::now().checked_add(t)),
+            stopped: None,
+        }
+    }
+
+    /// Accounts for one evaluation; `false` once the budget is spent (then nothing more may be evaluated).
+    fn tick(&mut self) -> bool {
+        if self.stopped.is_some() {
+            return false;
+        }
+        if self.evaluations >= self.max_evaluations {
+            self.stopped = Some(SearchStop::Evaluations);
+            return false;
+        }
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            self.stopped = Some(SearchStop::Time);
+            return false;
+        }
+        self.evaluations += 1;
+        true
+    }
+}
+
 /// A plan: primitives to execute in order, and what they cost in the model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
@@ -86,6 +163,29 @@ pub struct SearchResult {
     /// States processed (closed and, unless in the last layer, expanded), summed over the deepening runs:
     /// what [`SearchLimits::max_expansions`] bounds.
     pub expanded: usize,
+    /// Primitives evaluated against the rules (walks and pushes): what [`SearchBudget::max_evaluations`]
+    /// bounds.
+    #[serde(default)]
+    pub evaluations: u64,
+    /// A proven lower bound on the length of any plan: no plan of fewer primitives exists in the candidate
+    /// set. With `complete` and a plan, its length; with `complete` and no plan, `max_len + 1`; when the
+    /// search stopped early, the first bound it did not finish (a plan it found anyway has exactly this
+    /// length: every shorter bound was searched in full).
+    #[serde(default)]
+    pub lower_bound: usize,
+    /// Which budget stopped the search when it is not `complete`.
+    #[serde(default)]
+    pub stopped: Option<SearchStop>,
+}
+
+impl SearchResult {
+    /// Whether the first plan is proven to be of the shortest length: the search was complete, or it stopped
+    /// in the bound of the plan's length after every shorter bound was searched in full.
+    pub fn length_proven(&self) -> bool {
+        self.plans
+            .first()
+            .is_some_and(|p| self.complete || p.len() <= self.lower_bound)
+    }
 }
 
 fn snap(v: f64) -> f64 {
@@ -197,34 +297,61 @@ fn chains(
     out: &mut Vec<Vec<usize>>,
     limit: usize,
 ) {
-    if on == Some(goal) {
-        out.push(prefix.clone());
-        return;
-    }
-    if max == 0 || out.len() >= limit {
-        return;
-    }
-    let spec = &h.model.robot_spec;
-    for (k, o) in h.model.objects.iter().enumerate() {
-        if !o.is_climbable() || out.len() >= limit {
-            continue;
+    let mut walk = ChainWalk {
+        h,
+        goal,
+        limit,
+        prefix,
+        out,
+        dead: vec![0usize; h.model.objects.len()],
+    };
+    walk.from(here, level, on, max);
+}
+
+/// The depth-first walk of [`chains`], with `dead[k] = m + 1` once standing on object `k` with `m` climbs
+/// left is known to lead to no chain (what follows a climb onto `k` depends on `k` alone, not on the way
+/// there): such a state is not searched again, which keeps a field of many low boxes from making the search
+/// exponential. Exact: a skipped state has no chain to contribute.
+struct ChainWalk<'h, 'm, 'o> {
+    h: &'h Hyp<'m>,
+    goal: usize,
+    limit: usize,
+    prefix: &'o mut Vec<usize>,
+    out: &'o mut Vec<Vec<usize>>,
+    dead: Vec<usize>,
+}
+
+impl ChainWalk<'_, '_, '_> {
+    fn from(&mut self, here: Vec2, level: f64, on: Option<usize>, max: usize) {
+        if on == Some(self.goal) {
+            self.out.push(self.prefix.clone());
+            return;
         }
-        let Some(fp) = h.footprint(k) else { continue };
-        let top = o.top_m();
-        if climb_rule(spec, o.kind, &fp, top, here, level, on == Some(k)).is_none() {
-            prefix.push(k);
-            chains(
-                h,
-                goal,
-                fp.center(),
-                top,
-                Some(k),
-                max - 1,
-                prefix,
-                out,
-                limit,
-            );
-            prefix.pop();
+        if max == 0 || self.out.len() >= self.limit {
+            return;
+        }
+        let h = self.h;
+        let spec = &h.model.robot_spec;
+        for (k, o) in h.model.objects.iter().enumerate() {
+            if !o.is_climbable() || self.out.len() >= self.limit {
+                continue;
+            }
+            if self.dead.get(k).is_some_and(|&d| d >= max) {
+                continue; // max - 1 climbs left from k: known to lead nowhere
+            }
+            let Some(fp) = h.footprint(k) else { continue };
+            let top = o.top_m();
+            if climb_rule(spec, o.kind, &fp, top, here, level, on == Some(k)).is_none() {
+                let before = self.out.len();
+                self.prefix.push(k);
+                self.from(fp.center(), top, Some(k), max - 1);
+                self.prefix.pop();
+                if self.out.len() == before
+                    && let Some(d) = self.dead.get_mut(k)
+                {
+                    *d = (*d).max(max);
+                }
+            }
         }
     }
 }
@@ -254,6 +381,7 @@ fn climbs(m: &SceneModel, chain: &[usize]) -> Vec<Primitive> {
 /// `[walk_to beside(X)] climb_onto X ... climb_onto goal`, with its cost.
 fn finishes(
     ev: &mut Evaluator<'_, '_, '_>,
+    meter: &mut Meter,
     m: &SceneModel,
     goal: usize,
     r: usize,
@@ -306,6 +434,9 @@ fn finishes(
         }
         for side in Side::ALL {
             let walk = Primitive::walk_to(Target::beside(o.id.clone(), side));
+            if !meter.tick() {
+                return out;
+            }
             let Ok(w) = ev.evaluate(&walk) else { continue };
             let at = w.robot.position_m.xy();
             if climb_rule(spec, o.kind, &fp, o.top_m(), at, level, false).is_some() {
@@ -347,18 +478,24 @@ struct Child {
 
 /// The pushes from a state. With `climbs_only = Some(r)`, only those after which the robot could climb to
 /// the goal in at most `r` climbs without walking (the last layer of a bound).
+/// `None` when the meter ran out before every push was evaluated.
 fn push_children(
     ev: &mut Evaluator<'_, '_, '_>,
+    meter: &mut Meter,
     m: &SceneModel,
     goal: usize,
     climbs_only: Option<usize>,
-) -> Vec<Child> {
+) -> Option<Vec<Child>> {
     let mut cands = Vec::new();
     push_candidates(m, &mut cands);
     let level = m.robot.position_m.z;
     let mut out = Vec::new();
     for p in cands {
         if let (Some(r), Primitive::PushTo { object, target }) = (climbs_only, &p) {
+            // the climb-chain check of a last-layer push is work too: one evaluation
+            if !meter.tick() {
+                return None;
+            }
             let Some(bi) = m.index_of(object) else {
                 continue;
             };
@@ -380,6 +517,9 @@ fn push_children(
                 continue;
             }
         }
+        if !meter.tick() {
+            return None;
+        }
         let Ok(e) = ev.evaluate(&p) else { continue };
         if e.duration_s <= 0.0 {
             continue;
@@ -394,7 +534,7 @@ fn push_children(
             duration_s: e.duration_s,
         });
     }
-    out
+    Some(out)
 }
 
 struct Node {
@@ -417,6 +557,7 @@ struct Search<'a> {
     expanded: usize,
     /// `expanded` may not exceed this.
     budget: usize,
+    meter: Meter,
 }
 
 impl Search<'_> {
@@ -441,16 +582,22 @@ impl Search<'_> {
         'layers: while !layer.is_empty() && depth + self.min_finish <= bound {
             let mut next = Vec::new();
             for &idx in &layer {
-                if self.expanded >= self.budget {
+                if self.expanded >= self.budget || self.meter.stopped.is_some() {
                     within_budget = false;
                     break 'layers;
                 }
                 self.expanded += 1;
                 let Some(node) = nodes.get(idx) else { continue };
                 let mut ev = Evaluator::for_search(&node.model, &self.grid, &mut self.memo);
-                for (prims, cost) in finishes(&mut ev, &node.model, self.goal, bound - depth, limit)
+                let meter = &mut self.meter;
+                for (prims, cost) in
+                    finishes(&mut ev, meter, &node.model, self.goal, bound - depth, limit)
                 {
                     found.push((idx, prims, cost));
+                }
+                if meter.stopped.is_some() {
+                    within_budget = false;
+                    break 'layers;
                 }
                 if node.model.robot.standing_on.is_some() || depth + 1 + self.min_finish > bound {
                     continue;
@@ -458,13 +605,19 @@ impl Search<'_> {
                 let r_child = bound - depth - 1;
                 let key = state_key(&node.model);
                 let children = if let Some(all) = self.expansions.get(&key) {
-                    all.clone()
+                    Some(all.clone())
                 } else if r_child > self.min_finish {
-                    let all = push_children(&mut ev, &node.model, self.goal, None);
-                    self.expansions.insert(key, all.clone());
+                    let all = push_children(&mut ev, meter, &node.model, self.goal, None);
+                    if let Some(all) = &all {
+                        self.expansions.insert(key, all.clone());
+                    }
                     all
                 } else {
-                    push_children(&mut ev, &node.model, self.goal, Some(r_child))
+                    push_children(&mut ev, meter, &node.model, self.goal, Some(r_child))
+                };
+                let Some(children) = children else {
+                    within_budget = false;
+                    break 'layers;
                 };
                 let (cost_s, parent_depth) = (node.cost_s, node.depth);
                 for c in children {
@@ -726,16 +879,53 @@ fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
 /// assert!(model.goal_reached(&goal));
 /// ```
 pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits) -> SearchResult {
+    shortest_plans_within(model, goal, limits, &SearchBudget::default())
+}
+
+/// [`shortest_plans`] with a [`SearchBudget`] on top of the limits: when the budget runs out the result is
+/// not `complete`, says why in [`SearchResult::stopped`] and carries a proven
+/// [`SearchResult::lower_bound`] and the plans found so far (valid, but not proven cheapest). With the
+/// default (unbounded) budget it is exactly [`shortest_plans`].
+///
+/// ```
+/// use arbornav_core::*;
+///
+/// let robot = RobotState { position_m: Vec3::new(1.0, 1.0, 0.0), yaw_rad: 0.0, standing_on: None };
+/// let objects = vec![
+///     ModelObject::new_box("red_box", Vec2::new(2.5, 3.5), Vec3::new(0.6, 0.6, 0.18), true),
+///     ModelObject::new_platform("platform", Vec2::new(6.0, 2.5), Vec3::new(2.0, 2.0, 0.40)),
+/// ];
+/// let bounds = Rect { min: Vec2::new(0.0, 0.0), max: Vec2::new(8.0, 5.0) };
+/// let model = SceneModel::new(Vec::new(), bounds, RobotSpec::default(), robot, objects);
+/// let goal = ObjectId::new("platform");
+/// // One evaluation is not enough to find the three-primitive plan: unproven, with a lower bound.
+/// let tight = SearchBudget { max_evaluations: Some(1), time_limit: None };
+/// let r = shortest_plans_within(&model, &goal, &SearchLimits::default(), &tight);
+/// assert!(!r.complete && r.plans.is_empty());
+/// assert_eq!(r.stopped, Some(SearchStop::Evaluations));
+/// // Two primitives were searched in full (no plan: the box is not beside the platform), three were not.
+/// assert_eq!(r.lower_bound, 3);
+/// ```
+pub fn shortest_plans_within(
+    model: &SceneModel,
+    goal: &ObjectId,
+    limits: &SearchLimits,
+    budget: &SearchBudget,
+) -> SearchResult {
     let mut result = SearchResult {
         plans: Vec::new(),
         complete: true,
         expanded: 0,
+        evaluations: 0,
+        lower_bound: limits.max_len.saturating_add(1),
+        stopped: None,
     };
     if model.goal_reached(goal) {
         result.plans.push(Plan {
             primitives: Vec::new(),
             cost_s: 0.0,
         });
+        result.lower_bound = 0;
         return result;
     }
     if limits.max_len == 0 || limits.max_plans == 0 || !heights_allow(model, goal) {
@@ -756,6 +946,7 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
         expansions: HashMap::new(),
         expanded: 0,
         budget: limits.max_expansions,
+        meter: Meter::new(budget),
     };
     for bound in min_finish..=limits.max_len {
         // once the cheap bounds found nothing, try to prove that nothing exists at all
@@ -764,8 +955,11 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
         }
         let (plans, ok) = search.bounded(model, bound);
         if !ok {
-            // out of budget: what was found is valid but not proven shortest
+            // out of budget: what was found is valid but not proven shortest; every shorter bound was
+            // searched in full
             result.complete = false;
+            result.lower_bound = bound;
+            result.stopped = Some(search.meter.stopped.unwrap_or(SearchStop::Expansions));
             result.plans = sorted(plans, limits.max_plans);
             break;
         }
@@ -784,10 +978,12 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
             plans.extend(more);
             plans = sorted(plans, limits.max_plans);
         }
+        result.lower_bound = plans.first().map_or(bound, Plan::len);
         result.plans = plans;
         break;
     }
     result.expanded = search.expanded;
+    result.evaluations = search.meter.evaluations;
     result
 }
 
@@ -899,6 +1095,7 @@ mod tests {
                 expansions: HashMap::new(),
                 expanded: 0,
                 budget: limits.max_expansions,
+                meter: Meter::new(&SearchBudget::default()),
             };
             let found = (2..=6).any(|b| !search.bounded(&m, b).0.is_empty());
             let ruled_out = relaxed_unreachable(&m, &grid, goal_idx);

@@ -43,7 +43,10 @@ mod perception;
 mod scenario;
 mod world;
 
-pub use env::{PerfectEnv, reference_plan};
+pub use env::{
+    PerfectEnv, REFERENCE_MAX_EVALUATIONS, REFERENCE_TIME_LIMIT, Reference, reference_budget,
+    reference_plan, reference_plan_within,
+};
 pub use error::{Problem, ScenarioError};
 pub use locomotion::{Locomotion, LocomotionLimits, StepReport, VelocityCommand};
 pub use perception::{Perception, Sighting};
