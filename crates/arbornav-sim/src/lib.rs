@@ -38,6 +38,7 @@
 
 mod env;
 mod error;
+pub mod generate;
 mod locomotion;
 mod perception;
 mod scenario;
