@@ -34,6 +34,9 @@ pub struct BenchConfig {
     pub planner: crate::PlannerOptions,
     /// What executes the primitives (policies loaded once, shared by every episode).
     pub executor: crate::Executor,
+    /// Reference labels known in advance, by scenario name (a suite's index); the others are computed with
+    /// the reference planner when the table is built.
+    pub references: BTreeMap<String, arbornav_sim::Reference>,
 }
 
 /// Progress reports, called from the benchmark's tasks.
@@ -309,7 +312,14 @@ pub async fn run_benchmark(
     let optimal = cfg
         .scenarios
         .iter()
-        .map(|s| (s.name.clone(), crate::episode::optimal_length(s)))
+        .map(|s| {
+            let label = cfg
+                .references
+                .get(&s.name)
+                .copied()
+                .unwrap_or_else(|| crate::episode::reference_label(s));
+            (s.name.clone(), label)
+        })
         .collect();
     let table = Table {
         rows: aggregate(&summaries, &scenario_names),

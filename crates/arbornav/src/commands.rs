@@ -33,6 +33,60 @@ pub fn scenario_check(files: &[PathBuf]) -> Result<ExitCode> {
     }
 }
 
+/// `arbornav scenario generate (--seed N --level L [--count C] | --suite NAME) --out DIR`
+pub fn scenario_generate(
+    seed: Option<u64>,
+    level: Option<u32>,
+    count: usize,
+    suite: Option<&str>,
+    out: &Path,
+) -> Result<ExitCode> {
+    use arbornav::sim::generate::{SuiteSpec, generate};
+    let (scenes, index) = match (suite, seed, level) {
+        (Some(name), _, _) => {
+            let (scenes, index) = SuiteSpec::named(name)?.generate()?;
+            (scenes, Some(index))
+        }
+        (None, Some(seed), Some(level)) => (generate(seed, level, count)?, None),
+        _ => anyhow::bail!("give --seed and --level, or --suite NAME"),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    for g in &scenes {
+        let path = out.join(&g.file_name);
+        std::fs::write(&path, &g.text)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!(
+            "wrote  {}  (level {}, {} objects, opt {})",
+            path.display(),
+            g.level,
+            g.scenario.objects.len(),
+            g.reference.short()
+        );
+    }
+    if let Some(index) = index {
+        let path = out.join("suite.toml");
+        std::fs::write(&path, index).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote  {}  ({} scenes)", path.display(), scenes.len());
+        // Files of an older generation would be run by nobody but confuse a reader: name them.
+        let wanted: std::collections::BTreeSet<&str> =
+            scenes.iter().map(|g| g.file_name.as_str()).collect();
+        let mut stale: Vec<String> = std::fs::read_dir(out)?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|f| f.ends_with(".toml") && f != "suite.toml" && !wanted.contains(f.as_str()))
+            .collect();
+        stale.sort();
+        if !stale.is_empty() {
+            eprintln!(
+                "warning: {} holds files the suite does not list: {}",
+                out.display(),
+                stale.join(", ")
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `arbornav scenario show FILE|NAME [--svg OUT]`
 pub fn scenario_show(which: &str, svg: Option<&Path>) -> Result<ExitCode> {
     let scenario = load_scenario(which)?;
@@ -42,27 +96,57 @@ pub fn scenario_show(which: &str, svg: Option<&Path>) -> Result<ExitCode> {
         eprintln!("map of {} written to {}", scenario.name, out.display());
     }
     println!("{}", scenario.describe());
+    let t0 = std::time::Instant::now();
     let result = arbornav::sim::reference_plan(&scenario);
+    let took = t0.elapsed().as_secs_f64();
+    let label = arbornav::sim::Reference::of(&result);
+    let heading = match label {
+        arbornav::sim::Reference::Optimum { .. } => "Optimal plan".to_string(),
+        arbornav::sim::Reference::Infeasible => {
+            format!(
+                "\nNo plan reaches the goal within {} primitives (search exhausted: proven).",
+                arbornav::core::SearchLimits::default().max_len
+            )
+        }
+        arbornav::sim::Reference::Unproven {
+            lower_bound,
+            found,
+            stopped,
+        } => format!(
+            "\nUnproven: the reference search stopped at its {} ({} evaluations, {} expansions, {took:.1} s); \
+             no plan is shorter than {lower_bound} primitives{}.",
+            stopped.as_str(),
+            result.evaluations,
+            result.expanded,
+            if found.is_some() {
+                "; the best plan found so far"
+            } else {
+                ", and none was found"
+            }
+        ),
+    };
     match result.plans.first() {
         Some(plan) => {
-            println!(
-                "\nOptimal plan (full-information reference planner): {} primitives, ≈ {:.1} s",
-                plan.primitives.len(),
-                plan.cost_s
-            );
+            if label.optimum().is_some() {
+                println!(
+                    "\n{heading} (full-information reference planner): {} primitives, ≈ {:.1} s \
+                     (search: {} evaluations, {took:.2} s)",
+                    plan.primitives.len(),
+                    plan.cost_s,
+                    result.evaluations
+                );
+            } else {
+                println!(
+                    "{heading}: {} primitives, ≈ {:.1} s",
+                    plan.primitives.len(),
+                    plan.cost_s
+                );
+            }
             for (i, p) in plan.primitives.iter().enumerate() {
                 println!("  {}. {p}", i + 1);
             }
         }
-        None if result.complete => {
-            println!(
-                "\nNo plan reaches the goal within {} primitives (search exhausted).",
-                scenario.max_primitives
-            )
-        }
-        None => {
-            println!("\nNo plan found; the search stopped at its expansion limit without a proof.")
-        }
+        None => println!("{heading}"),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -332,10 +332,14 @@ pub fn recording_meta(
 }
 
 /// Length of the shortest plan of the full-information reference planner, `None` if none exists within the
-/// scenario's primitive budget.
+/// scenario's primitive budget or the search could not prove one within its budget ([`reference_label`]
+/// tells which).
 pub fn optimal_length(scenario: &Scenario) -> Option<usize> {
-    arbornav_sim::reference_plan(scenario)
-        .plans
-        .first()
-        .map(|p| p.primitives.len())
+    reference_label(scenario).optimum()
+}
+
+/// What the full-information reference planner establishes about the scenario within its budget
+/// (`arbornav_sim::reference_budget`): a proven optimum, proven infeasibility, or a lower bound.
+pub fn reference_label(scenario: &Scenario) -> arbornav_sim::Reference {
+    arbornav_sim::Reference::of(&arbornav_sim::reference_plan(scenario))
 }

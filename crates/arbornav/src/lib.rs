@@ -44,7 +44,8 @@ pub use arbornav_skills as skills;
 
 pub use bench::{BenchConfig, BenchOutcome, Ending, Progress, Totals, run_benchmark};
 pub use episode::{
-    EpisodeRun, Executor, ExecutorKind, PlannerOptions, optimal_length, recording_meta, run_episode,
+    EpisodeRun, Executor, ExecutorKind, PlannerOptions, optimal_length, recording_meta,
+    reference_label, run_episode,
 };
 pub use paper::{PaperRow, paper_row, paper_table1};
 pub use progress::progress_for_stdout;

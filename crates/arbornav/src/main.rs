@@ -66,6 +66,25 @@ enum ScenarioCommand {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Generate seeded scenes (`--seed N --level L [--count C]`) or a whole named suite (`--suite NAME`),
+    /// each validated and labelled by the reference planner; see docs/scenarios.md, "Generating scenes".
+    Generate {
+        /// Seed of the scenes (scene i of a level is the same for every --count above i).
+        #[arg(long, required_unless_present = "suite", conflicts_with = "suite")]
+        seed: Option<u64>,
+        /// Difficulty level, 1 (easiest) to 5.
+        #[arg(long, required_unless_present = "suite", conflicts_with = "suite")]
+        level: Option<u32>,
+        /// Number of scenes.
+        #[arg(long, default_value_t = 1, conflicts_with = "suite")]
+        count: usize,
+        /// A named suite (standard, smoke): every scene of it and its index, suite.toml.
+        #[arg(long)]
+        suite: Option<String>,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Describe a scenario's layout in words and print the optimal plan of the reference planner.
     Show {
         /// A scenario file, or a built-in name (S1..S4).
@@ -131,6 +150,10 @@ struct BenchArgs {
     /// Scenarios: built-in names (S1..S4) or files, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "S1,S2,S3,S4")]
     scenarios: Vec<String>,
+    /// Run a generated suite instead: assets/suites/NAME (or a folder holding a suite.toml); the table
+    /// then reports success rates by level (docs/scenarios.md, "Generating scenes").
+    #[arg(long, conflicts_with = "scenarios")]
+    suite: Option<String>,
     /// Methods, comma-separated: without_replan, step_based, failure_based, cognition_based, tree.
     #[arg(
         long,
@@ -235,6 +258,13 @@ fn main() -> ExitCode {
         Some(Command::Scenario(ScenarioCommand::Check { files })) => {
             commands::scenario_check(&files)
         }
+        Some(Command::Scenario(ScenarioCommand::Generate {
+            seed,
+            level,
+            count,
+            suite,
+            out,
+        })) => commands::scenario_generate(seed, level, count, suite.as_deref(), &out),
         Some(Command::Scenario(ScenarioCommand::Show { scenario, svg })) => {
             commands::scenario_show(&scenario, svg.as_deref())
         }
@@ -329,12 +359,58 @@ fn install_interrupt(rt: &tokio::runtime::Runtime) -> tokio::sync::watch::Receiv
     rx
 }
 
+/// A suite by name (`assets/suites/NAME`) or folder: its scenes, their levels and labels by name.
+struct LoadedSuite {
+    name: String,
+    scenarios: Vec<Arc<Scenario>>,
+    levels: std::collections::BTreeMap<String, u32>,
+    references: std::collections::BTreeMap<String, arbornav::sim::Reference>,
+}
+
+fn load_suite(which: &str) -> Result<LoadedSuite> {
+    let direct = Path::new(which);
+    let dir = if direct.join("suite.toml").is_file() {
+        direct.to_path_buf()
+    } else {
+        Path::new("assets/suites").join(which)
+    };
+    if !dir.join("suite.toml").is_file() {
+        bail!(
+            "no suite `{which}`: neither {} nor {} holds a suite.toml (generate one with \
+             `arbornav scenario generate --suite NAME --out DIR`)",
+            direct.display(),
+            dir.display()
+        );
+    }
+    let index = arbornav::sim::generate::SuiteIndex::load(&dir)?;
+    let mut out = LoadedSuite {
+        name: index.name.clone(),
+        scenarios: Vec::new(),
+        levels: Default::default(),
+        references: Default::default(),
+    };
+    for entry in &index.scenes {
+        let scenario = Scenario::from_path(&dir.join(&entry.file))?;
+        out.levels.insert(scenario.name.clone(), entry.level);
+        out.references.insert(scenario.name.clone(), entry.label());
+        out.scenarios.push(Arc::new(scenario));
+    }
+    if out.scenarios.is_empty() {
+        bail!("suite {} lists no scenes", dir.display());
+    }
+    Ok(out)
+}
+
 fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
-    let scenarios: Vec<Arc<Scenario>> = args
-        .scenarios
-        .iter()
-        .map(|s| load_scenario(s).map(Arc::new))
-        .collect::<Result<_>>()?;
+    let suite = args.suite.as_deref().map(load_suite).transpose()?;
+    let scenarios: Vec<Arc<Scenario>> = match &suite {
+        Some(s) => s.scenarios.clone(),
+        None => args
+            .scenarios
+            .iter()
+            .map(|s| load_scenario(s).map(Arc::new))
+            .collect::<Result<_>>()?,
+    };
     let methods: Vec<Method> = args
         .methods
         .iter()
@@ -373,6 +449,10 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
         pace: args.pace_ms.map(Duration::from_millis),
         planner,
         executor,
+        references: suite
+            .as_ref()
+            .map(|s| s.references.clone())
+            .unwrap_or_default(),
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(jobs.max(1))
@@ -396,9 +476,26 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     let outcome = rt.block_on(arbornav::run_benchmark(&cfg, model, progress, interrupt))?;
     let wall = started.elapsed();
 
-    let text = outcome.table.to_text();
-    std::fs::write(cfg.out_dir.join("table.md"), outcome.table.to_markdown())?;
-    std::fs::write(cfg.out_dir.join("table.csv"), outcome.table.to_csv())?;
+    let text = match &suite {
+        Some(s) => {
+            let summaries: Vec<_> = outcome.lines.iter().map(|l| l.summary.clone()).collect();
+            let table = arbornav::table::SuiteTable::new(
+                &s.name,
+                &summaries,
+                &s.levels,
+                &s.references,
+                outcome.table.caption.clone(),
+            );
+            std::fs::write(cfg.out_dir.join("table.md"), table.to_markdown())?;
+            std::fs::write(cfg.out_dir.join("table.csv"), table.to_csv())?;
+            table.to_text()
+        }
+        None => {
+            std::fs::write(cfg.out_dir.join("table.md"), outcome.table.to_markdown())?;
+            std::fs::write(cfg.out_dir.join("table.csv"), outcome.table.to_csv())?;
+            outcome.table.to_text()
+        }
+    };
     std::fs::write(cfg.out_dir.join("table.txt"), &text)?;
     println!("\n{text}");
     let total = cfg.scenarios.len() * cfg.methods.len() * cfg.runs as usize;

@@ -2,6 +2,7 @@
 
 use crate::paper::paper_row;
 use arbornav_planner::{EpisodeSummary, Method};
+use arbornav_sim::Reference;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
@@ -94,8 +95,9 @@ fn pm_arr(v: Option<[f64; 2]>, digits: usize) -> String {
 #[derive(Clone, Debug)]
 pub struct Table {
     pub rows: Vec<Row>,
-    /// Optimal plan length from the full-information reference planner, per scenario.
-    pub optimal: BTreeMap<String, Option<usize>>,
+    /// What the full-information reference planner established per scenario: a proven optimal plan
+    /// length, proven infeasibility, or (out of budget) a lower bound.
+    pub optimal: BTreeMap<String, Reference>,
     /// Which model answered and how tokens were priced, for the caption.
     pub caption: String,
 }
@@ -106,11 +108,10 @@ impl Table {
             .iter()
             .map(|r| {
                 let paper = paper_row(&r.scenario, r.method.as_str());
-                let opt = match self.optimal.get(&r.scenario) {
-                    Some(Some(n)) => n.to_string(),
-                    Some(None) => "none".to_string(),
-                    None => "?".to_string(),
-                };
+                let opt = self
+                    .optimal
+                    .get(&r.scenario)
+                    .map_or_else(|| "?".to_string(), Reference::short);
                 [
                     format!("{} (opt {opt})", r.scenario),
                     r.method.paper_label().to_string(),
@@ -154,54 +155,18 @@ impl Table {
 
     /// A fixed-width text table for the terminal.
     pub fn to_text(&self) -> String {
-        let cells = self.cells();
-        let mut widths: Vec<usize> = Self::HEADER.iter().map(|h| h.chars().count()).collect();
-        for row in &cells {
-            for (w, c) in widths.iter_mut().zip(row.iter()) {
-                *w = (*w).max(c.chars().count());
-            }
-        }
-        let line = |cols: Vec<&str>| -> String {
-            let mut s = String::new();
-            for (i, (c, w)) in cols.iter().zip(widths.iter()).enumerate() {
-                if i > 0 {
-                    s.push_str("  ");
-                }
-                let pad = w.saturating_sub(c.chars().count());
-                s.push_str(c);
-                s.push_str(&" ".repeat(pad));
-            }
-            s.trim_end().to_string()
-        };
-        let mut out = String::new();
-        let _ = writeln!(out, "{}", line(Self::HEADER.to_vec()));
-        let _ = writeln!(
-            out,
-            "{}",
-            "-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1))
-        );
-        let mut last = String::new();
-        for row in &cells {
-            if !last.is_empty() && row[0] != last {
-                let _ = writeln!(out);
-            }
-            last = row[0].clone();
-            let _ = writeln!(out, "{}", line(row.iter().map(String::as_str).collect()));
-        }
-        let _ = writeln!(out, "{}", self.caption);
-        out
+        fixed_width(
+            String::new(),
+            &Self::HEADER,
+            &self.cells(),
+            0,
+            &self.caption,
+        )
     }
 
     /// A Markdown table.
     pub fn to_markdown(&self) -> String {
-        let mut out = String::new();
-        let _ = writeln!(out, "| {} |", Self::HEADER.join(" | "));
-        let _ = writeln!(out, "|{}", "---|".repeat(Self::HEADER.len()));
-        for row in self.cells() {
-            let _ = writeln!(out, "| {} |", row.join(" | "));
-        }
-        let _ = writeln!(out, "\n{}", self.caption);
-        out
+        markdown(String::new(), &Self::HEADER, &self.cells(), &self.caption)
     }
 
     /// CSV with plain numbers (mean and std in separate columns), ours and the paper's.
@@ -209,17 +174,13 @@ impl Table {
         let mut out = String::from(
             "scenario,method,optimal_plan_length,runs,successes,plan_length_mean,plan_length_std,replans_mean,replans_std,cost_centi_usd_mean,cost_centi_usd_std,invalid_answers,paper_successes,paper_plan_length_mean,paper_plan_length_std,paper_replans_mean,paper_replans_std,paper_cost_mean,paper_cost_std\n",
         );
-        let f = |v: Option<(f64, f64)>| match v {
-            Some((m, s)) => format!("{m:.4},{s:.4}"),
-            None => ",".to_string(),
-        };
+        let f = csv_pm;
         for r in &self.rows {
             let p = paper_row(&r.scenario, r.method.as_str());
             let opt = self
                 .optimal
                 .get(&r.scenario)
-                .copied()
-                .flatten()
+                .and_then(Reference::optimum)
                 .map(|n| n.to_string())
                 .unwrap_or_default();
             let _ = writeln!(
@@ -240,6 +201,298 @@ impl Table {
                 f(p.as_ref().map(|p| (p.plan_length[0], p.plan_length[1]))),
                 f(p.as_ref().and_then(|p| p.replans.map(|[m, s]| (m, s)))),
                 f(p.as_ref().map(|p| (p.cost[0], p.cost[1]))),
+            );
+        }
+        out
+    }
+}
+
+/// `title`, then a fixed-width table of `header` and `cells` with a rule under the header and a blank line
+/// wherever column `group` changes, then `caption`.
+fn fixed_width<R: AsRef<[String]>>(
+    title: String,
+    header: &[&str],
+    cells: &[R],
+    group: usize,
+    caption: &str,
+) -> String {
+    let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in cells {
+        for (w, c) in widths.iter_mut().zip(row.as_ref()) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let line = |cols: &[&str]| -> String {
+        let mut s = String::new();
+        for (i, (c, w)) in cols.iter().zip(widths.iter()).enumerate() {
+            if i > 0 {
+                s.push_str("  ");
+            }
+            let pad = w.saturating_sub(c.chars().count());
+            s.push_str(c);
+            s.push_str(&" ".repeat(pad));
+        }
+        s.trim_end().to_string()
+    };
+    let mut out = title;
+    let _ = writeln!(out, "{}", line(header));
+    let _ = writeln!(
+        out,
+        "{}",
+        "-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1))
+    );
+    let mut last: Option<&str> = None;
+    for row in cells {
+        let row = row.as_ref();
+        let key = row.get(group).map_or("", String::as_str);
+        if last.is_some_and(|l| l != key) {
+            let _ = writeln!(out);
+        }
+        last = Some(key);
+        let cols: Vec<&str> = row.iter().map(String::as_str).collect();
+        let _ = writeln!(out, "{}", line(&cols));
+    }
+    let _ = writeln!(out, "{caption}");
+    out
+}
+
+/// `title`, then a Markdown table of `header` and `cells`, then a blank line and `caption`.
+fn markdown<R: AsRef<[String]>>(
+    title: String,
+    header: &[&str],
+    cells: &[R],
+    caption: &str,
+) -> String {
+    let mut out = title;
+    let _ = writeln!(out, "| {} |", header.join(" | "));
+    let _ = writeln!(out, "|{}", "---|".repeat(header.len()));
+    for row in cells {
+        let _ = writeln!(out, "| {} |", row.as_ref().join(" | "));
+    }
+    let _ = writeln!(out, "\n{caption}");
+    out
+}
+
+/// Mean and std as two CSV fields (two empty ones for none).
+fn csv_pm(v: Option<(f64, f64)>) -> String {
+    match v {
+        Some((m, s)) => format!("{m:.4},{s:.4}"),
+        None => ",".to_string(),
+    }
+}
+
+/// One row of a suite's table: one level (or every level) and one method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SuiteRow {
+    /// `None`: every level together.
+    pub level: Option<u32>,
+    pub method: Method,
+    /// Scenes with a known plan (proven optimum, or a plan found within the budget), proven infeasible,
+    /// and unproven without a plan.
+    pub scenes: [u32; 3],
+    /// Episodes and successes on solvable scenes.
+    pub solvable: (u32, u32),
+    /// Episodes on infeasible scenes, and those that ended as failures (all of them, unless a bug).
+    pub infeasible: (u32, u32),
+    /// Episodes and successes on unproven scenes.
+    pub unproven: (u32, u32),
+    /// Over successful episodes.
+    pub plan_length: Option<(f64, f64)>,
+    /// Plan length minus the proven optimum, over successful episodes of scenes with one.
+    pub excess: Option<(f64, f64)>,
+    pub replans: Option<(f64, f64)>,
+    /// 10⁻² USD, over all episodes.
+    pub cost_centi_usd: Option<(f64, f64)>,
+}
+
+/// The table of `bench --suite`: success rates by level and overall, plan length against the optimum,
+/// replans and cost.
+#[derive(Clone, Debug)]
+pub struct SuiteTable {
+    pub suite: String,
+    pub rows: Vec<SuiteRow>,
+    pub caption: String,
+}
+
+fn rate(ok: u32, n: u32) -> String {
+    if n == 0 {
+        "—".to_string()
+    } else {
+        format!("{:.1} % ({ok}/{n})", 100.0 * f64::from(ok) / f64::from(n))
+    }
+}
+
+impl SuiteTable {
+    /// Aggregates episodes by level and method; `levels` and `references` are keyed by scenario name
+    /// (episodes of other scenarios are ignored).
+    pub fn new(
+        suite: &str,
+        episodes: &[EpisodeSummary],
+        levels: &BTreeMap<String, u32>,
+        references: &BTreeMap<String, Reference>,
+        caption: String,
+    ) -> SuiteTable {
+        let mut methods: Vec<Method> = episodes.iter().map(|e| e.method).collect();
+        methods.sort();
+        methods.dedup();
+        let mut level_list: Vec<u32> = levels.values().copied().collect();
+        level_list.sort_unstable();
+        level_list.dedup();
+        let mut rows = Vec::new();
+        for &method in &methods {
+            for level in level_list
+                .iter()
+                .map(|l| Some(*l))
+                .chain(std::iter::once(None))
+            {
+                let in_row = |name: &str| {
+                    levels
+                        .get(name)
+                        .is_some_and(|l| level.is_none_or(|want| *l == want))
+                };
+                let mut row = SuiteRow {
+                    level,
+                    method,
+                    scenes: [0; 3],
+                    solvable: (0, 0),
+                    infeasible: (0, 0),
+                    unproven: (0, 0),
+                    plan_length: None,
+                    excess: None,
+                    replans: None,
+                    cost_centi_usd: None,
+                };
+                for (_, r) in references.iter().filter(|(n, _)| in_row(n)) {
+                    match r.solvable() {
+                        Some(true) => row.scenes[0] += 1,
+                        Some(false) => row.scenes[1] += 1,
+                        None => row.scenes[2] += 1,
+                    }
+                }
+                let eps: Vec<&EpisodeSummary> = episodes
+                    .iter()
+                    .filter(|e| e.method == method && in_row(&e.scenario))
+                    .collect();
+                let (mut lengths, mut excess, mut replans, mut cost) =
+                    (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                for e in &eps {
+                    let reference = references.get(&e.scenario);
+                    let ok = u32::from(e.success);
+                    let bucket = match reference.and_then(Reference::solvable) {
+                        Some(true) => &mut row.solvable,
+                        Some(false) => &mut row.infeasible,
+                        None => &mut row.unproven,
+                    };
+                    bucket.0 += 1;
+                    bucket.1 += if reference.and_then(Reference::solvable) == Some(false) {
+                        1 - ok
+                    } else {
+                        ok
+                    };
+                    if e.success {
+                        lengths.push(f64::from(e.plan_length));
+                        if let Some(opt) = reference.and_then(Reference::optimum) {
+                            excess.push(f64::from(e.plan_length) - opt as f64);
+                        }
+                    }
+                    replans.push(f64::from(e.replans));
+                    cost.push(e.cost_usd * 100.0);
+                }
+                row.plan_length = mean_std(&lengths);
+                row.excess = mean_std(&excess);
+                row.replans = if method == Method::WithoutReplan {
+                    None
+                } else {
+                    mean_std(&replans)
+                };
+                row.cost_centi_usd = mean_std(&cost);
+                rows.push(row);
+            }
+        }
+        SuiteTable {
+            suite: suite.to_string(),
+            rows,
+            caption,
+        }
+    }
+
+    const HEADER: [&'static str; 9] = [
+        "Level",
+        "Method",
+        "Scenes (solvable/infeasible/unproven)",
+        "SR solvable",
+        "Infeasible ended as failure",
+        "SR unproven",
+        "Plan length",
+        "Above optimum",
+        "Replans",
+    ];
+
+    fn cells(&self) -> Vec<Vec<String>> {
+        self.rows
+            .iter()
+            .map(|r| {
+                vec![
+                    r.level
+                        .map_or_else(|| "all".to_string(), |l| format!("L{l}")),
+                    r.method.paper_label().to_string(),
+                    format!("{}/{}/{}", r.scenes[0], r.scenes[1], r.scenes[2]),
+                    rate(r.solvable.1, r.solvable.0),
+                    rate(r.infeasible.1, r.infeasible.0),
+                    rate(r.unproven.1, r.unproven.0),
+                    pm(r.plan_length, 1),
+                    r.excess
+                        .map_or_else(|| "—".to_string(), |(m, s)| format!("+{m:.2} ± {s:.2}")),
+                    pm(r.replans, 1),
+                    pm(r.cost_centi_usd, 2),
+                ]
+            })
+            .collect()
+    }
+
+    fn header() -> Vec<&'static str> {
+        let mut h = Self::HEADER.to_vec();
+        h.push("Cost (1e-2 USD)");
+        h
+    }
+
+    /// A fixed-width text table, a blank line between methods.
+    pub fn to_text(&self) -> String {
+        let title = format!("Suite {}\n", self.suite);
+        fixed_width(title, &Self::header(), &self.cells(), 1, &self.caption)
+    }
+
+    /// A Markdown table.
+    pub fn to_markdown(&self) -> String {
+        let title = format!("Suite `{}`\n\n", self.suite);
+        markdown(title, &Self::header(), &self.cells(), &self.caption)
+    }
+
+    /// CSV with plain numbers.
+    pub fn to_csv(&self) -> String {
+        let mut out = String::from(
+            "level,method,scenes_solvable,scenes_infeasible,scenes_unproven,episodes_solvable,successes_solvable,episodes_infeasible,failures_infeasible,episodes_unproven,successes_unproven,plan_length_mean,plan_length_std,above_optimum_mean,above_optimum_std,replans_mean,replans_std,cost_centi_usd_mean,cost_centi_usd_std\n",
+        );
+        let f = csv_pm;
+        for r in &self.rows {
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                r.level.map_or_else(|| "all".to_string(), |l| l.to_string()),
+                r.method.as_str(),
+                r.scenes[0],
+                r.scenes[1],
+                r.scenes[2],
+                r.solvable.0,
+                r.solvable.1,
+                r.infeasible.0,
+                r.infeasible.1,
+                r.unproven.0,
+                r.unproven.1,
+                f(r.plan_length),
+                f(r.excess),
+                f(r.replans),
+                f(r.cost_centi_usd),
             );
         }
         out
@@ -305,7 +558,7 @@ mod tests {
         assert!((t.cost_centi_usd.unwrap().0 - 4.0).abs() < 1e-9);
         let table = Table {
             rows,
-            optimal: BTreeMap::from([("S1".into(), Some(4))]),
+            optimal: BTreeMap::from([("S1".into(), Reference::Optimum { length: 4 })]),
             caption: "c".into(),
         };
         let text = table.to_text();

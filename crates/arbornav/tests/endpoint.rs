@@ -191,6 +191,7 @@ async fn bench(
         pace: None,
         planner,
         executor: Executor::Perfect,
+        references: Default::default(),
     };
     let (_tx, rx) = tokio::sync::watch::channel(false);
     arbornav::run_benchmark(

@@ -32,6 +32,7 @@ fn config(out: &Path, resume: bool) -> BenchConfig {
         pace: None,
         planner: PlannerOptions::with_pricing(Pricing::embedded().unwrap()),
         executor: Executor::Perfect,
+        references: Default::default(),
     }
 }
 

@@ -176,7 +176,7 @@ fn read_recordings(
 /// built-in of that name) and the optimal plan length.
 pub(crate) struct ScenarioInfo {
     pub scenario: Option<Scenario>,
-    pub optimal: Option<Option<usize>>,
+    pub optimal: Option<arbornav_sim::Reference>,
 }
 
 fn scenarios_of(
@@ -198,7 +198,7 @@ fn scenarios_of(
                 _ => None,
             })
             .or_else(|| Scenario::builtin(name).ok());
-        let optimal = scenario.as_ref().map(crate::optimal_length);
+        let optimal = scenario.as_ref().map(crate::reference_label);
         if scenario.is_none() {
             notes.push(format!(
                 "scenario {name}: neither a recording nor a built-in scenario defines it (no optimum shown)"

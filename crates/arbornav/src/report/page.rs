@@ -304,7 +304,7 @@ fn render_plots(
             .map(|s| {
                 let reference = scenarios
                     .get(*s)
-                    .and_then(|i| i.optimal.flatten())
+                    .and_then(|i| i.optimal.and_then(|o| o.optimum()))
                     .map(|n| (n as f64, format!("optimum {n}")));
                 cluster(s, reference, &|m| {
                     let ours = row_of(s, m)
