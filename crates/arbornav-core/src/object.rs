@@ -83,9 +83,34 @@ impl PerceivedObject {
     }
 }
 
-/// RGB in 0..=1 for the colour names arbornav knows; grey for any other name.
-pub fn colour_rgb(name: &str) -> [f32; 3] {
-    match name.to_ascii_lowercase().as_str() {
+/// The colour names arbornav knows (case-insensitive); a scenario may also write `#rrggbb`.
+pub const COLOUR_NAMES: [&str; 11] = [
+    "blue", "red", "green", "yellow", "orange", "purple", "brown", "white", "black", "grey", "gray",
+];
+
+/// RGB in 0..=1 of a colour name of [`COLOUR_NAMES`] (any case) or a `#rrggbb` hex triplet; `None` for
+/// anything else (scenario validation rejects it, naming the known colours).
+///
+/// ```
+/// use arbornav_core::parse_colour;
+/// assert_eq!(parse_colour("Red"), Some([0.85, 0.15, 0.15]));
+/// assert_eq!(parse_colour("#00ffff"), Some([0.0, 1.0, 1.0]));
+/// assert_eq!(parse_colour("cyan"), None);
+/// ```
+pub fn parse_colour(name: &str) -> Option<[f32; 3]> {
+    let name = name.trim();
+    if let Some(hex) = name.strip_prefix('#') {
+        if hex.len() != 6 || !hex.chars().all(|c| c.is_ascii_hexdigit()) {
+            return None;
+        }
+        let channel = |i: usize| {
+            hex.get(i..i + 2)
+                .and_then(|h| u8::from_str_radix(h, 16).ok())
+                .map(|v| f32::from(v) / 255.0)
+        };
+        return Some([channel(0)?, channel(2)?, channel(4)?]);
+    }
+    Some(match name.to_ascii_lowercase().as_str() {
         "blue" => [0.15, 0.35, 0.85],
         "red" => [0.85, 0.15, 0.15],
         "green" => [0.15, 0.7, 0.25],
@@ -96,6 +121,12 @@ pub fn colour_rgb(name: &str) -> [f32; 3] {
         "white" => [0.95, 0.95, 0.95],
         "black" => [0.1, 0.1, 0.1],
         "grey" | "gray" => [0.55, 0.55, 0.55],
-        _ => [0.6, 0.6, 0.6],
-    }
+        _ => return None,
+    })
+}
+
+/// RGB in 0..=1 of a colour ([`parse_colour`]); grey for an unknown one, which a validated scenario never
+/// holds (a perceived object's colour comes from its scenario).
+pub fn colour_rgb(name: &str) -> [f32; 3] {
+    parse_colour(name).unwrap_or([0.6, 0.6, 0.6])
 }

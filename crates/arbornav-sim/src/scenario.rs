@@ -872,6 +872,15 @@ impl Validator<'_> {
             }
             if o.colour.trim().is_empty() {
                 self.problem(f("colour"), "must not be empty");
+            } else if arbornav_core::parse_colour(&o.colour).is_none() {
+                self.problem(
+                    f("colour"),
+                    format!(
+                        "unknown colour `{}` of `{id}`: use one of {} or a hex triplet `#rrggbb`",
+                        o.colour,
+                        arbornav_core::COLOUR_NAMES.join(", ")
+                    ),
+                );
             }
             let mut geometry_ok = true;
             for (axis, v) in [("x", o.size_m.x), ("y", o.size_m.y), ("z", o.size_m.z)] {

@@ -85,6 +85,7 @@ corpus! {
     several_problems: "27-several-problems.toml" => "robot.fov_deg", "got 361", Some(14);
     bounds_inverted: "28-bounds-inverted.toml" => "bounds", "`min` must be smaller than `max`", Some(5);
     world_too_large: "29-world-too-large.toml" => "bounds", "at most 100 m across", Some(5);
+    unknown_colour: "30-unknown-colour.toml" => "objects[0].colour", "unknown colour `cyan` of `cyan_box`: use one of blue, red", Some(19);
 }
 
 #[test]
@@ -174,5 +175,22 @@ fn mutated_files_never_panic() {
             }
         }
         let _ = Scenario::from_bytes(&bytes, "mutated.toml");
+    }
+}
+
+/// Issue 11 class 7: a colour outside the known names was drawn grey without a word. Now an unknown name is
+/// an error (above, `30-unknown-colour.toml`) and a `#rrggbb` triplet is drawn as written.
+#[test]
+fn hex_colours_are_accepted_and_drawn_as_written() {
+    let text = std::fs::read_to_string(corpus_dir().join("30-unknown-colour.toml"))
+        .unwrap()
+        .replace("colour = \"cyan\"", "colour = \"#00FFff\"");
+    let s = Scenario::from_toml_str(&text, "hex.toml").unwrap();
+    let cyan = s.objects.iter().find(|o| o.id.as_str() == "cyan_box").unwrap();
+    assert_eq!(arbornav_core::colour_rgb(&cyan.colour), [0.0, 1.0, 1.0]);
+    for bad in ["#00ffff0", "#0ff", "#gg0000", "teal"] {
+        let t = text.replace("#00FFff", bad);
+        let e = Scenario::from_toml_str(&t, "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("unknown colour") && e.contains("#rrggbb"), "{bad}: {e}");
     }
 }
