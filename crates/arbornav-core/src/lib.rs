@@ -50,9 +50,7 @@ pub use geometry::{
     wrap_angle,
 };
 pub use ids::{NodeId, ObjectId};
-pub use object::{
-    COLOUR_NAMES, Movability, ObjectKind, PerceivedObject, colour_rgb, parse_colour,
-};
+pub use object::{COLOUR_NAMES, Movability, ObjectKind, PerceivedObject, colour_rgb, parse_colour};
 pub use observation::{Observation, RobotState};
 pub use outcome::{FailureReason, SkillOutcome};
 pub use primitive::{Primitive, PrimitiveError, SkillKind, TARGET_GRID_M, Target};

@@ -186,11 +186,20 @@ fn hex_colours_are_accepted_and_drawn_as_written() {
         .unwrap()
         .replace("colour = \"cyan\"", "colour = \"#00FFff\"");
     let s = Scenario::from_toml_str(&text, "hex.toml").unwrap();
-    let cyan = s.objects.iter().find(|o| o.id.as_str() == "cyan_box").unwrap();
+    let cyan = s
+        .objects
+        .iter()
+        .find(|o| o.id.as_str() == "cyan_box")
+        .unwrap();
     assert_eq!(arbornav_core::colour_rgb(&cyan.colour), [0.0, 1.0, 1.0]);
     for bad in ["#00ffff0", "#0ff", "#gg0000", "teal"] {
         let t = text.replace("#00FFff", bad);
-        let e = Scenario::from_toml_str(&t, "bad.toml").unwrap_err().to_string();
-        assert!(e.contains("unknown colour") && e.contains("#rrggbb"), "{bad}: {e}");
+        let e = Scenario::from_toml_str(&t, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("unknown colour") && e.contains("#rrggbb"),
+            "{bad}: {e}"
+        );
     }
 }

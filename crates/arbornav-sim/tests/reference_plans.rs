@@ -98,3 +98,46 @@ fn every_optimal_length_is_between_three_and_seven() {
         assert!((3..=7).contains(&len), "{name}: {len}");
     }
 }
+
+/// The table of built-in scenarios in docs/scenarios.md gives each one's shortest plan ("N: `p1`, `p2`,
+/// ..."): it must be the reference planner's, primitive for primitive (issue 11 class 8: the document said
+/// 5 for S4 while the search finds 4).
+#[test]
+fn the_documented_plans_are_the_searched_ones() {
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/scenarios.md"),
+    )
+    .unwrap();
+    let mut checked = 0;
+    for name in arbornav_sim::builtin_names() {
+        let row = doc
+            .lines()
+            .find(|l| l.starts_with(&format!("| {name} | ")))
+            .unwrap_or_else(|| panic!("docs/scenarios.md has no row for {name}"));
+        let cell = row
+            .trim_end_matches('|')
+            .rsplit(" | ")
+            .next()
+            .unwrap()
+            .trim();
+        let (n, plan) = cell.split_once(": ").unwrap();
+        let documented: Vec<String> = plan
+            .split("`, `")
+            .map(|p| p.trim_matches(|c| c == '`' || c == ' ').to_string())
+            .collect();
+        let (len, r) = optimal_length(name);
+        let searched: Vec<String> = r.plans[0]
+            .primitives
+            .iter()
+            .map(|p| p.to_string())
+            .collect();
+        assert_eq!(
+            n.parse::<usize>().unwrap(),
+            len,
+            "{name}: documented length"
+        );
+        assert_eq!(documented, searched, "{name}: documented plan");
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+}
