@@ -113,13 +113,42 @@ pub fn generate_one(seed: u64, level: u32, index: usize) -> Result<Generated, Ge
     let knobs = Knobs::of(level).ok_or(GenerateError::UnknownLevel(level))?;
     let name = format!("L{level}-s{seed}-{index:03}");
     let file_name = format!("l{level}-s{seed}-{index:03}.toml");
+    let how = format!(
+        "`arbornav scenario generate --seed {seed} --level {level} --count {} --out DIR`",
+        index + 1
+    );
+    generate_with(&knobs, name, file_name, how, (seed, level, index))
+}
+
+/// The scale scene of issue 11: a level-5 scene of exactly 30 × 30 m with 100 boxes (stair boxes, boxes in
+/// gaps and the others together), named `F100-s{seed}`; what `cargo bench -p arbornav --bench field` times.
+pub fn hundred_box_field(seed: u64) -> Result<Generated, GenerateError> {
+    let mut knobs = Knobs::of(5).ok_or(GenerateError::UnknownLevel(5))?;
+    knobs.width_m = (30.0, 30.0);
+    knobs.depth_m = (30.0, 30.0);
+    knobs.boxes = (100, 100);
+    let name = format!("F100-s{seed}");
+    let file_name = format!("f100-s{seed}.toml");
+    let how = format!("`arbornav_sim::generate::hundred_box_field({seed})`");
+    generate_with(&knobs, name, file_name, how, (seed, 5, 0))
+}
+
+/// One scene drawn with `knobs` from the stream of `(seed, level, index)`; `how` is the command that
+/// regenerates it (written into the file's first comment).
+fn generate_with(
+    knobs: &Knobs,
+    name: String,
+    file_name: String,
+    how: String,
+    (seed, level, index): (u64, u32, usize),
+) -> Result<Generated, GenerateError> {
     let mut rng = ChaCha8Rng::seed_from_u64(scene_seed(seed, level, index));
     let mut g = Gen { rng: &mut rng };
     // A draw whose random placements do not fit is drawn again from the same stream: still deterministic.
     let layout = (0..MAX_DRAWS)
-        .find_map(|_| g.layout(&knobs))
+        .find_map(|_| g.layout(knobs))
         .ok_or_else(|| GenerateError::Crowded { name: name.clone() })?;
-    let unlabelled = layout.to_toml(&name, seed, level, index, None);
+    let unlabelled = layout.to_toml(&name, &how, level, None);
     let scenario = Scenario::from_toml_str(&unlabelled, &file_name).map_err(|source| {
         GenerateError::Invalid {
             name: name.clone(),
@@ -134,9 +163,8 @@ pub fn generate_one(seed: u64, level: u32, index: usize) -> Result<Generated, Ge
     let reference = Reference::of(&result);
     let text = layout.to_toml(
         &name,
-        seed,
+        &how,
         level,
-        index,
         Some(&label_sentence(&reference, &result)),
     );
     let scenario =
@@ -929,14 +957,7 @@ impl Layout {
         }
     }
 
-    fn to_toml(
-        &self,
-        name: &str,
-        seed: u64,
-        level: u32,
-        index: usize,
-        label: Option<&str>,
-    ) -> String {
+    fn to_toml(&self, name: &str, how: &str, level: u32, label: Option<&str>) -> String {
         let (bw, bd) = if self.transform & 4 != 0 {
             (self.depth, self.width)
         } else {
@@ -960,8 +981,7 @@ impl Layout {
         let mut t = String::new();
         let _ = writeln!(
             t,
-            "# Generated: level {level}, seed {seed}, scene {index}. Regenerate it with\n# `arbornav scenario generate --seed {seed} --level {level} --count {} --out DIR` (docs/scenarios.md).",
-            index + 1
+            "# Generated (level {level}; docs/scenarios.md, \"Generating scenes\"). Regenerate it with\n# {how}."
         );
         let _ = writeln!(t, "name = \"{name}\"");
         let _ = writeln!(
@@ -1117,16 +1137,22 @@ pub struct SuiteEntry {
     /// Length of a plan found within the budget (`unproven` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub found: Option<usize>,
+    /// The budget that stopped the search (`unproven` only): `evaluations` or `expansions`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<arbornav_core::SearchStop>,
 }
 
 impl SuiteEntry {
-    fn of(g: &Generated) -> SuiteEntry {
-        let (reference, optimum, lower_bound, found) = match g.reference {
-            Reference::Optimum { length } => ("optimum", Some(length), None, None),
-            Reference::Infeasible => ("infeasible", None, None, None),
+    /// The index entry of a generated scene.
+    pub fn of(g: &Generated) -> SuiteEntry {
+        let (reference, optimum, lower_bound, found, stopped) = match g.reference {
+            Reference::Optimum { length } => ("optimum", Some(length), None, None, None),
+            Reference::Infeasible => ("infeasible", None, None, None, None),
             Reference::Unproven {
-                lower_bound, found, ..
-            } => ("unproven", None, Some(lower_bound), found),
+                lower_bound,
+                found,
+                stopped,
+            } => ("unproven", None, Some(lower_bound), found, Some(stopped)),
         };
         SuiteEntry {
             file: g.file_name.clone(),
@@ -1135,6 +1161,7 @@ impl SuiteEntry {
             optimum,
             lower_bound,
             found,
+            stopped,
         }
     }
 
@@ -1146,7 +1173,9 @@ impl SuiteEntry {
             _ => Reference::Unproven {
                 lower_bound: self.lower_bound.unwrap_or(0),
                 found: self.found,
-                stopped: arbornav_core::SearchStop::Evaluations,
+                stopped: self
+                    .stopped
+                    .unwrap_or(arbornav_core::SearchStop::Evaluations),
             },
         }
     }
@@ -1214,6 +1243,14 @@ impl SuiteIndex {
                 if let Some(v) = v {
                     let _ = writeln!(t, "{k} = {v}");
                 }
+            }
+            if let Some(st) = s.stopped {
+                let word = match st {
+                    arbornav_core::SearchStop::Expansions => "expansions",
+                    arbornav_core::SearchStop::Evaluations => "evaluations",
+                    arbornav_core::SearchStop::Time => "time",
+                };
+                let _ = writeln!(t, "stopped = \"{word}\"");
             }
         }
         t
