@@ -395,12 +395,25 @@ impl Gen<'_> {
         let mut l = Layout::new(w, d);
         let n_barriers = self.int(k.barriers);
         // barrier lines split the floor west (start) to east (goal)
-        let mut xs: Vec<f64> = Vec::new();
+        // (centre x, thickness) of each barrier; one too close to the previous one is left out
+        let mut bars: Vec<(f64, f64)> = Vec::new();
         for i in 0..n_barriers {
             let lo = w * (0.3 + 0.4 * i as f64 / n_barriers as f64);
             let hi = w * (0.3 + 0.4 * (i + 1) as f64 / n_barriers as f64) - 0.5;
-            xs.push(snap(self.range((lo, hi.max(lo))), 0.1));
+            let x = snap(self.range((lo, hi.max(lo))), 0.1);
+            let t = if self.chance(k.thick) {
+                snap(self.range((1.0, 2.0)), 0.1)
+            } else {
+                snap(self.range((0.2, 0.4)), 0.1)
+            };
+            if bars
+                .last()
+                .is_none_or(|&(px, pt)| x - t / 2.0 >= px + pt / 2.0 + 1.5)
+            {
+                bars.push((x, t));
+            }
         }
+        let xs: Vec<f64> = bars.iter().map(|b| b.0).collect();
         let start_edge = xs.first().copied().unwrap_or(w * 0.45);
         let goal_edge = xs.last().copied().unwrap_or(w * 0.55);
         // non-convex area: a notch on the start side or the goal side that no barrier crosses
@@ -434,13 +447,7 @@ impl Gen<'_> {
         }
         // barriers with gaps; a gap may be closed by a box
         let mut blockers = Vec::new();
-        for (bi, &x) in xs.iter().enumerate() {
-            let thick = self.chance(k.thick);
-            let t = if thick {
-                snap(self.range((1.0, 2.0)), 0.1)
-            } else {
-                snap(self.range((0.2, 0.4)), 0.1)
-            };
+        for (bi, &(x, t)) in bars.iter().enumerate() {
             let tall = self.chance(0.4);
             let h = if tall {
                 1.0
