@@ -569,4 +569,49 @@ mod tests {
         assert!(table.to_markdown().starts_with("| Scenario |"));
         assert_eq!(table.to_csv().lines().count(), 3);
     }
+
+    #[test]
+    fn the_suite_table_splits_episodes_by_level_and_label() {
+        let eps = vec![
+            ep("A", Method::Tree, true, 4, 1, 0.01),
+            ep("A", Method::Tree, false, 10, 2, 0.01),
+            ep("B", Method::Tree, false, 10, 5, 0.02),
+            ep("C", Method::Tree, true, 6, 0, 0.03),
+        ];
+        let levels = BTreeMap::from([("A".into(), 1), ("B".into(), 1), ("C".into(), 2)]);
+        let references = BTreeMap::from([
+            ("A".into(), Reference::Optimum { length: 3 }),
+            ("B".into(), Reference::Infeasible),
+            (
+                "C".into(),
+                Reference::Unproven {
+                    lower_bound: 5,
+                    found: None,
+                    stopped: arbornav_core::SearchStop::Evaluations,
+                },
+            ),
+        ]);
+        let t = SuiteTable::new("x", &eps, &levels, &references, "c".into());
+        // L1, L2, all
+        assert_eq!(t.rows.len(), 3);
+        let l1 = &t.rows[0];
+        assert_eq!((l1.level, l1.scenes), (Some(1), [1, 1, 0]));
+        assert_eq!(
+            (l1.solvable, l1.infeasible, l1.unproven),
+            ((2, 1), (1, 1), (0, 0))
+        );
+        assert_eq!(l1.excess, Some((1.0, 0.0)));
+        let all = &t.rows[2];
+        assert_eq!(
+            (all.level, all.scenes, all.unproven),
+            (None, [1, 1, 1], (1, 1))
+        );
+        let text = t.to_text();
+        assert!(
+            text.contains("50.0 % (1/2)") && text.contains("all"),
+            "{text}"
+        );
+        assert_eq!(t.to_csv().lines().count(), 4);
+        assert!(t.to_markdown().starts_with("Suite `x`"));
+    }
 }
