@@ -75,7 +75,7 @@ pub enum GenerateError {
     Invalid {
         name: String,
         #[source]
-        source: crate::ScenarioError,
+        source: Box<crate::ScenarioError>,
     },
     #[error("scene {name}: its objects did not fit in {MAX_DRAWS} draws")]
     Crowded { name: String },
@@ -152,7 +152,7 @@ fn generate_with(
     let scenario = Scenario::from_toml_str(&unlabelled, &file_name).map_err(|source| {
         GenerateError::Invalid {
             name: name.clone(),
-            source,
+            source: Box::new(source),
         }
     })?;
     let budget = SearchBudget {
@@ -170,7 +170,7 @@ fn generate_with(
     let scenario =
         Scenario::from_toml_str(&text, &file_name).map_err(|source| GenerateError::Invalid {
             name: name.clone(),
-            source,
+            source: Box::new(source),
         })?;
     Ok(Generated {
         file_name,
