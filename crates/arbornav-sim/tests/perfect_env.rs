@@ -203,7 +203,7 @@ position_m = [8.0, 1.2]
 #[test]
 fn extreme_but_valid_scenarios_load_and_run() {
     let s = Scenario::from_toml_str(
-        r#"
+        r##"
 name = "extreme"
 instruction = "Climb onto the platform."
 [bounds]
@@ -218,7 +218,7 @@ sensing_range_m = 1000.0
 [[objects]]
 id = "speck"
 kind = "box"
-colour = "mauve"
+colour = "#e0b0ff" # mauve: since issue 11 (class 7) an unknown name is an error, a hex triplet is not
 size_m = [0.01, 0.01, 0.01]
 position_m = [1.0, 0.0]
 [[objects]]
@@ -227,7 +227,7 @@ kind = "platform"
 colour = "white"
 size_m = [100.0, 0.5, 0.40]
 position_m = [0.0, 49.75]
-"#,
+"##,
         "extreme.toml",
     )
     .unwrap();
