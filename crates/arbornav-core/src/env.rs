@@ -32,6 +32,13 @@ pub trait Environment {
     fn take_motion(&mut self) -> Vec<WorldSnapshot> {
         Vec::new()
     }
+
+    /// Why the environment cannot go on, once its controller or perception has failed (an embedder's
+    /// `execute` or `observe` raised an error): the planner then ends the episode as a failure with this
+    /// message instead of acting on a world it can no longer see. `None` while the environment works.
+    fn fault(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A body of the world in ground truth, for visualisation.

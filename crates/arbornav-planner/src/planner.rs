@@ -392,7 +392,8 @@ impl Planner {
                 });
             }
         };
-        let success = env.goal_reached() && ep.executed <= ep.task.max_primitives;
+        let success =
+            env.fault().is_none() && env.goal_reached() && ep.executed <= ep.task.max_primitives;
         // Unavailable: calls kept failing, or the planner gave up while its last calls were failing.
         let gave_up_on_failures = !success && ep.model_failures_in_a_row > 0;
         if let Some((role, error)) = ep
@@ -456,6 +457,11 @@ fn request_seed(seed: u64, index: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     (z ^ (z >> 31)) & arbornav_llm::MAX_SEED
+}
+
+/// The end reason of an episode whose environment failed ([`Environment::fault`]).
+fn environment_failed(fault: &str) -> String {
+    format!("environment failed: {fault}")
 }
 
 /// The reward the planner assumes for a node the evaluator did not rate.
@@ -608,6 +614,9 @@ impl Episode<'_, '_> {
     async fn run<E: Environment + ?Sized>(&mut self, env: &mut E) -> Result<String, PlannerError> {
         let method = self.cfg().method;
         self.observe(env);
+        if let Some(fault) = env.fault() {
+            return Ok(environment_failed(&fault));
+        }
         let k = if method == Method::Tree {
             self.cfg().k
         } else {
@@ -649,6 +658,9 @@ impl Episode<'_, '_> {
                 continue;
             };
             let outcome = self.execute(env, next)?;
+            if let Some(fault) = env.fault() {
+                return Ok(environment_failed(&fault));
+            }
             if env.goal_reached() {
                 return Ok("goal reached".into());
             }
@@ -656,6 +668,9 @@ impl Episode<'_, '_> {
                 return Ok("primitive budget exhausted".into());
             }
             self.observe(env);
+            if let Some(fault) = env.fault() {
+                return Ok(environment_failed(&fault));
+            }
             let replanned = match method {
                 Method::WithoutReplan => false,
                 Method::StepBased => {
