@@ -251,6 +251,30 @@ impl EpisodeRun {
         })
     }
 
+    /// An episode in an embedder's own environment (a Python simulator, a robot stack) with the planner for
+    /// `method` and `seed`; its recording names the task as its scenario and `executor` as its executor,
+    /// and carries no scenario file.
+    pub fn with_environment(
+        env: Box<dyn Environment + Send>,
+        method: Method,
+        seed: u64,
+        model: Arc<dyn ChatModel>,
+        opts: &PlannerOptions,
+        executor: &str,
+    ) -> Result<Self> {
+        let info = model.info();
+        let planner = opts.planner(method, seed, model)?;
+        let config = planner.config();
+        let mut meta =
+            RecordingMeta::new(env.task().name.clone(), config.method, config.seed, &info)
+                .with_version("arbornav", env!("CARGO_PKG_VERSION"))
+                .with_executor(executor);
+        if let Ok(json) = serde_json::to_string(config) {
+            meta = meta.with_planner_config(json);
+        }
+        Ok(Self { planner, env, meta })
+    }
+
     /// The metadata of this episode's recording.
     pub fn meta(&self) -> &RecordingMeta {
         &self.meta
@@ -268,6 +292,42 @@ impl EpisodeRun {
     ) -> Result<EpisodeSummary, arbornav_planner::PlannerError> {
         self.planner.run_episode(self.env.as_mut(), sink).await
     }
+
+    /// Runs the episode, recording it to `mcap` when given (a stale file at that path, left by an
+    /// interrupted run, is replaced) and streaming its events into `sink` as well. The recording is closed
+    /// whatever happens, so that it stays readable.
+    pub async fn run_recorded(
+        self,
+        mcap: Option<&Path>,
+        sink: &mut dyn EventSink,
+    ) -> Result<EpisodeSummary> {
+        match mcap {
+            None => Ok(self.run(sink).await?),
+            Some(path) => {
+                if path.exists() {
+                    std::fs::remove_file(path)
+                        .with_context(|| format!("cannot replace {}", path.display()))?;
+                }
+                let mut recorder = McapRecorder::create(path, self.meta())?;
+                let mut tee = Tee(&mut recorder, sink);
+                let result = self.run(&mut tee).await;
+                let stats = recorder.finish();
+                let summary = result?;
+                stats.with_context(|| format!("recording {} failed", path.display()))?;
+                Ok(summary)
+            }
+        }
+    }
+}
+
+/// Hands every event to two sinks, in order.
+struct Tee<'a, 'b>(&'a mut McapRecorder, &'b mut dyn EventSink);
+
+impl EventSink for Tee<'_, '_> {
+    fn on_event(&mut self, event: &arbornav_planner::TimedEvent) {
+        self.0.on_event(event);
+        self.1.on_event(event);
+    }
 }
 
 /// Runs one episode of `scenario` with `method` and `seed` in `executor`'s environment, recording it to
@@ -281,22 +341,9 @@ pub async fn run_episode(
     executor: &Executor,
     mcap: Option<&Path>,
 ) -> Result<EpisodeSummary> {
-    let episode = EpisodeRun::new(scenario, method, seed, model, opts, executor)?;
-    match mcap {
-        None => Ok(episode.run(&mut NullSink).await?),
-        Some(path) => {
-            if path.exists() {
-                std::fs::remove_file(path)
-                    .with_context(|| format!("cannot replace {}", path.display()))?;
-            }
-            let mut recorder = McapRecorder::create(path, episode.meta())?;
-            let result = episode.run(&mut recorder as &mut dyn EventSink).await;
-            let stats = recorder.finish();
-            let summary = result?;
-            stats.with_context(|| format!("recording {} failed", path.display()))?;
-            Ok(summary)
-        }
-    }
+    EpisodeRun::new(scenario, method, seed, model, opts, executor)?
+        .run_recorded(mcap, &mut NullSink)
+        .await
 }
 
 /// The metadata of a recording of an episode of `scenario` run by `planner` with `executor`: for the

@@ -25,9 +25,11 @@
 //! # Ok(()) }
 //! ```
 
+pub mod backend;
 pub mod bench;
 mod episode;
 pub mod live;
+pub mod options;
 mod paper;
 mod progress;
 pub mod replay;

@@ -2,20 +2,19 @@
 
 use anyhow::{Context, Result, bail};
 use arbornav::bench::{BenchConfig, Ending};
-use arbornav::llm::Pricing;
-use arbornav::planner::{Aggregator, Method};
+use arbornav::planner::Method;
 use arbornav::sim::Scenario;
-use arbornav::{Executor, ExecutorKind, PlannerOptions, progress_for_stdout};
+use arbornav::{Executor, ExecutorKind, progress_for_stdout};
 use clap::{Args, Parser, Subcommand};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-mod backend;
 mod commands;
 
-use backend::{ModelArgs, build_model};
+use arbornav::backend::{ModelArgs, build_model};
+use arbornav::options::{PlannerArgs, load_scenario, planner_options};
 
 /// Interactive navigation for quadrupeds with language-model task planning.
 ///
@@ -74,56 +73,6 @@ enum ScenarioCommand {
         #[arg(long)]
         svg: Option<PathBuf>,
     },
-}
-
-/// The backup of the tree method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum BackupKind {
-    Robust,
-    Paper,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum OnOff {
-    On,
-    Off,
-}
-
-#[derive(Args, Debug, Clone)]
-struct PlannerArgs {
-    /// Plans proposed per expansion by the tree method.
-    #[arg(long, default_value_t = 3)]
-    k: u32,
-    /// Discount factor γ of the backup, eq. (1).
-    #[arg(long, default_value_t = 0.9)]
-    gamma: f64,
-    /// Backup aggregator over children: sum (eq. (1)) or max.
-    #[arg(long, default_value = "sum")]
-    aggregator: String,
-    /// Backup: robust (ratings are costs, every node costs --step-cost: does not reward length) or
-    /// paper (eq. (1) exactly as written: ratings in [-1, 1], no step cost).
-    #[arg(long, value_enum, default_value_t = BackupKind::Robust)]
-    backup: BackupKind,
-    /// Cost of every node in the robust backup.
-    #[arg(long, default_value_t = 0.1)]
-    step_cost: f64,
-    /// Prompts: v3 (v2 and the cells not yet seen), v2 (geometry computed, rules stated exactly, exploring
-    /// plans) or v1 (the first prompts).
-    #[arg(long, default_value = "v3")]
-    prompts: String,
-    /// Prompts v2: ask for a reasoning field first in every answer (v1 has none).
-    #[arg(long, value_enum, default_value_t = OnOff::On)]
-    reasoning: OnOff,
-    /// Sampling temperature sent with every request.
-    #[arg(long, default_value_t = 0.7)]
-    temperature: f32,
-    /// Pricing table (TOML); default: the embedded assets/pricing.toml.
-    #[arg(long)]
-    pricing: Option<PathBuf>,
-    /// Model id that tokens are priced as (default: the table's paper price list for the offline backend,
-    /// else the model id).
-    #[arg(long)]
-    price_as: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -250,66 +199,6 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-/// A built-in scenario by name, else a file.
-fn load_scenario(s: &str) -> Result<Scenario> {
-    let path = Path::new(s);
-    if path.exists() || s.ends_with(".toml") {
-        return Ok(Scenario::from_path(path)?);
-    }
-    Scenario::builtin(s).map_err(|e| {
-        anyhow::anyhow!(
-            "{e}\n(`{s}` is neither a file nor a built-in scenario: {})",
-            arbornav::sim::builtin_names().join(", ")
-        )
-    })
-}
-
-fn planner_options(args: &PlannerArgs, model: &ModelArgs) -> Result<PlannerOptions> {
-    let pricing = match &args.pricing {
-        Some(p) => Pricing::from_file(p)
-            .with_context(|| format!("cannot load pricing table {}", p.display()))?,
-        None => Pricing::embedded()?,
-    };
-    let mut opts = PlannerOptions::with_pricing(pricing);
-    opts.k = args.k;
-    opts.gamma = args.gamma;
-    opts.temperature = args.temperature;
-    opts.aggregator = match args.aggregator.as_str() {
-        "sum" => Aggregator::Sum,
-        "max" => Aggregator::Max,
-        other => bail!("unknown aggregator `{other}` (sum or max)"),
-    };
-    (opts.step_cost, opts.max_reward) = match args.backup {
-        BackupKind::Robust => {
-            if !(args.step_cost.is_finite() && (0.0..=1.0).contains(&args.step_cost)) {
-                bail!("--step-cost must be within [0, 1]");
-            }
-            (args.step_cost, 0.0)
-        }
-        BackupKind::Paper => (0.0, 1.0),
-    };
-    opts.prompts = args.prompts.parse().map_err(anyhow::Error::msg)?;
-    opts.reasoning = args.reasoning == OnOff::On;
-
-    if let Some(m) = &args.price_as {
-        opts.pricing_model = m.clone();
-    } else if model.backend == backend::BackendKind::Openai
-        && let Some(m) = model
-            .model
-            .clone()
-            .or_else(|| std::env::var("ARBORNAV_MODEL").ok())
-    {
-        opts.pricing_model = m;
-    }
-    if opts.pricing.price(&opts.pricing_model).is_none() {
-        bail!(
-            "no price for model `{}` in the pricing table; pass --price-as MODEL or --pricing FILE",
-            opts.pricing_model
-        );
-    }
-    Ok(opts)
 }
 
 /// Ctrl-C handling: the first interrupt asks the run to stop cleanly, the second exits at once.
