@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Evaluate committed policy files closed-loop, as the Rust runtime runs them (numpy + arbornav_py only).
+"""Evaluate committed policy files closed-loop, as the Rust runtime runs them (numpy + arbornav.training only).
 
     python training/evaluate.py [--policies policies] [--skill walk_to ...] [--episodes 200] [--seed 12345]
 
-Each policy is loaded with `arbornav_py.TractPolicy` (arbornav_skills::Policy: the sidecar checks, then
+Each policy is loaded with `arbornav.training.TractPolicy` (arbornav_skills::Policy: the sidecar checks, then
 tract-onnx) and run on `--episodes` fresh `SkillVecEnv` episodes, one environment per episode, first episode of
 each; prints the success rate, the mean length of the successful episodes and how the others failed (time
 limit, or terminated: left the hall, lost the box). Use it to check that the
@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-import arbornav_py
+from arbornav import training
 
 
 def evaluate(policy_dir: str, skill: str, episodes: int, seed: int) -> dict:
-    policy = arbornav_py.TractPolicy(policy_dir, skill)
-    env = arbornav_py.SkillVecEnv(skill, episodes, seed)
+    policy = training.TractPolicy(policy_dir, skill)
+    env = training.SkillVecEnv(skill, episodes, seed)
     obs = env.reset()
     finished = np.zeros(episodes, dtype=bool)
     succeeded = np.zeros(episodes, dtype=bool)
@@ -64,11 +64,11 @@ def evaluate(policy_dir: str, skill: str, episodes: int, seed: int) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policies", default="policies")
-    parser.add_argument("--skill", action="append", choices=arbornav_py.SKILLS)
+    parser.add_argument("--skill", action="append", choices=training.SKILLS)
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=12345)
     args = parser.parse_args()
-    for skill in args.skill or arbornav_py.SKILLS:
+    for skill in args.skill or training.SKILLS:
         print(json.dumps(evaluate(args.policies, skill, args.episodes, args.seed)), flush=True)
     return 0
 

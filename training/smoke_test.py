@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""CI smoke test of the Python binding `arbornav_py` (needs only numpy; CI does not train).
+"""CI smoke test of the Python binding `arbornav.training` (needs only numpy; CI does not train).
 
 For every skill: builds a small vectorized environment, checks shapes, dtypes and the layout's names, steps it
 with seeded random actions past its episode limit, and checks that observations and rewards stay finite, that
@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-import arbornav_py
+from arbornav import training
 
 
 def check(condition: bool, message: str) -> None:
@@ -42,7 +42,7 @@ def expect_value_error(what: str, call) -> None:
 
 def run_episode_steps(skill: str, num_envs: int, seed: int, steps: int):
     """Step a fresh environment with seeded random actions; returns everything it produced."""
-    env = arbornav_py.SkillVecEnv(skill, num_envs, seed)
+    env = training.SkillVecEnv(skill, num_envs, seed)
     rng = np.random.default_rng(seed)
     obs = env.reset()
     frames = [obs]
@@ -59,7 +59,7 @@ def run_episode_steps(skill: str, num_envs: int, seed: int, steps: int):
 
 def smoke(skill: str, num_envs: int, steps: int | None) -> None:
     t0 = time.perf_counter()
-    env = arbornav_py.SkillVecEnv(skill, num_envs, 7)
+    env = training.SkillVecEnv(skill, num_envs, 7)
     check(env.num_envs == num_envs, f"num_envs {env.num_envs} != {num_envs}")
     check(env.act_dim == 3, f"act_dim {env.act_dim} != 3")
     check(env.obs_dim > 0, "obs_dim is 0")
@@ -123,10 +123,10 @@ def main() -> int:
     parser.add_argument("--num-envs", type=int, default=8)
     parser.add_argument("--steps", type=int, help="steps per skill (default: max_episode_steps + 5)")
     args = parser.parse_args()
-    print(f"arbornav_py {arbornav_py.__version__}, skills {arbornav_py.SKILLS}")
-    expect_value_error("unknown skill", lambda: arbornav_py.SkillVecEnv("fly", 4, 0))
-    expect_value_error("zero environments", lambda: arbornav_py.SkillVecEnv("walk_to", 0, 0))
-    for skill in arbornav_py.SKILLS:
+    print(f"arbornav.training {training.__version__}, skills {training.SKILLS}")
+    expect_value_error("unknown skill", lambda: training.SkillVecEnv("fly", 4, 0))
+    expect_value_error("zero environments", lambda: training.SkillVecEnv("walk_to", 0, 0))
+    for skill in training.SKILLS:
         smoke(skill, args.num_envs, args.steps)
     print("smoke test passed")
     return 0

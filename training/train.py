@@ -6,7 +6,7 @@
 Writes `<out>/<skill>.onnx` (input `obs` [1, obs_dim] f32 -> output `actions` [1, 3] f32: the mean of the
 Gaussian policy, observation normalizer inside the graph, no squashing; the runtime clips to [-1, 1]) and the
 sidecar `<out>/<skill>.json` in the `arbornav-policy/1` format (docs/policies.md). The environment is
-`arbornav_py.SkillVecEnv` (crates/arbornav-py), the same Rust code that the physics executor runs.
+`arbornav.training.SkillVecEnv` (crates/arbornav-py), the same Rust code that the physics executor runs.
 
 Everything that decides a result is seeded: the same command on the same machine gives the same policy.
 See training/README.md for the command that trains all three skills and for the measured numbers.
@@ -31,7 +31,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-import arbornav_py
+from arbornav import training
 from rsl_rl.env import VecEnv
 from rsl_rl.runners import OnPolicyRunner
 
@@ -50,14 +50,14 @@ DEFAULTS = {
 
 
 class ArbornavVecEnv(VecEnv):
-    """`arbornav_py.SkillVecEnv` as an rsl-rl `VecEnv` (CPU tensors, one observation group "policy").
+    """`arbornav.training.SkillVecEnv` as an rsl-rl `VecEnv` (CPU tensors, one observation group "policy").
 
     rsl-rl wants `dones` = terminated or truncated and `extras["time_outs"]` = truncated, so that it bootstraps
     the value of a state cut off by the time limit instead of treating it as terminal.
     """
 
     def __init__(self, skill: str, num_envs: int, seed: int) -> None:
-        self.env = arbornav_py.SkillVecEnv(skill, num_envs, seed)
+        self.env = training.SkillVecEnv(skill, num_envs, seed)
         self.num_envs = self.env.num_envs
         self.num_actions = self.env.act_dim
         self.max_episode_length = int(self.env.max_episode_steps)
@@ -199,7 +199,7 @@ def evaluate(act_fn, skill: str, episodes: int, seed: int) -> dict:
     One environment per episode (rather than the first N episodes to end) so that short episodes are not
     over-represented.
     """
-    env = arbornav_py.SkillVecEnv(skill, episodes, seed)
+    env = training.SkillVecEnv(skill, episodes, seed)
     obs = env.reset()
     finished = np.zeros(episodes, dtype=bool)
     succeeded = np.zeros(episodes, dtype=bool)
@@ -382,7 +382,7 @@ def main() -> int:
     evaluation = evaluate(torch_act(actor), args.skill, args.eval_episodes, args.eval_seed)
     print(f"[{args.skill}] evaluation: {json.dumps(evaluation)}", flush=True)
 
-    sample_env = arbornav_py.SkillVecEnv(args.skill, 32, args.eval_seed + 1)
+    sample_env = training.SkillVecEnv(args.skill, 32, args.eval_seed + 1)
     onnx_path = args.out / f"{args.skill}.onnx"
     export = export_onnx(actor, env.env.obs_dim, onnx_path, sample_env.reset())
     print(f"[{args.skill}] wrote {onnx_path}: {json.dumps(export)}", flush=True)
@@ -414,7 +414,7 @@ def main() -> int:
                 "torch": torch.__version__,
                 "onnx": metadata.version("onnx"),
                 "rsl-rl-lib": metadata.version("rsl-rl-lib"),
-                "arbornav": arbornav_py.__version__,
+                "arbornav": training.__version__,
                 "source": source_revision(),
             },
             "hyperparameters": {
@@ -442,7 +442,7 @@ def main() -> int:
     sidecar_path.write_text(json.dumps(sidecar, indent=2) + "\n")
 
     # The files as the Rust runtime loads them (sidecar checks + tract), evaluated on the same episodes.
-    tract_policy = arbornav_py.TractPolicy(str(args.out), args.skill)
+    tract_policy = training.TractPolicy(str(args.out), args.skill)
     tract_eval = evaluate(tract_policy.act, args.skill, args.eval_episodes, args.eval_seed)
     print(f"[{args.skill}] evaluation with tract: {json.dumps(tract_eval)}", flush=True)
     sidecar["evaluation"]["tract_success_rate"] = tract_eval["success_rate"]

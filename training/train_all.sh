@@ -35,7 +35,7 @@ export ARBORNAV_SOURCE_REVISION="$rev"
 wheels="$(mktemp -d "${TMPDIR:-/tmp}/arbornav-py-wheel.XXXXXX")"
 trap 'rm -rf "$wheels"' EXIT
 "$venv/bin/maturin" build --release -m crates/arbornav-py/Cargo.toml -i "$venv/bin/python" -o "$wheels"
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall "$wheels"/arbornav_py-*.whl
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall "$wheels"/arbornav-*.whl
 
 mkdir -p "$cache/train-logs"
 for skill in "${skills[@]}"; do
