@@ -6,7 +6,7 @@ use arbornav::planner::Method;
 use arbornav::sim::Scenario;
 use arbornav::{Executor, ExecutorKind, progress_for_stdout};
 use clap::{Args, Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
