@@ -476,6 +476,7 @@ fn run_bench<'py>(
         pace: None,
         planner: planner.opts.clone(),
         executor: Executor::load(kind).map_err(rust_error)?,
+        references: Default::default(),
     };
     let rt = runtime()?;
     let model = planner.model.clone();
