@@ -165,6 +165,43 @@ impl Rect {
         let dy = (self.min.y - p.y).max(0.0).max(p.y - self.max.y);
         dx.hypot(dy)
     }
+    /// Euclidean distance from the segment `a`–`b` to the rectangle (0 where the segment touches or
+    /// crosses it).
+    pub fn distance_to_segment(&self, a: Vec2, b: Vec2) -> f64 {
+        let crosses = {
+            // Liang–Barsky clipping of the segment against the rectangle.
+            let d = b - a;
+            let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+            [
+                (a.x, d.x, self.min.x, self.max.x),
+                (a.y, d.y, self.min.y, self.max.y),
+            ]
+            .iter()
+            .all(|&(p, dp, lo, hi)| {
+                if dp.abs() < 1e-12 {
+                    return p >= lo && p <= hi;
+                }
+                let (ta, tb) = ((lo - p) / dp, (hi - p) / dp);
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+                t0 <= t1
+            })
+        };
+        if crosses {
+            return 0.0;
+        }
+        let corners = [
+            self.min,
+            Vec2::new(self.max.x, self.min.y),
+            self.max,
+            Vec2::new(self.min.x, self.max.y),
+        ];
+        corners
+            .iter()
+            .map(|c| distance_to_segment(*c, a, b))
+            .chain([self.distance_to_point(a), self.distance_to_point(b)])
+            .fold(f64::INFINITY, f64::min)
+    }
     /// Separation from `o` along each axis: the gap between their extents where positive, the overlap
     /// (negated) where not.
     pub fn separation(&self, o: &Rect) -> Vec2 {
@@ -294,5 +331,32 @@ mod tests {
         assert!((a.gap(&b) - 1.0).abs() < 1e-12);
         assert!(!a.overlaps(&b, 0.0));
         assert!((a.distance_to_point(Vec2::new(0.5, 2.5)) - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn segment_to_rect_distance() {
+        let r = Rect::from_center(Vec2::new(0.0, 0.0), 2.0, 2.0);
+        // Crossing, touching, inside: 0.
+        assert_eq!(
+            r.distance_to_segment(Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.0)),
+            0.0
+        );
+        assert_eq!(
+            r.distance_to_segment(Vec2::new(-3.0, 1.0), Vec2::new(3.0, 1.0)),
+            0.0
+        );
+        assert_eq!(
+            r.distance_to_segment(Vec2::new(0.1, 0.1), Vec2::new(0.2, 0.2)),
+            0.0
+        );
+        // Passing above: the gap to the top edge.
+        let d = r.distance_to_segment(Vec2::new(-3.0, 1.5), Vec2::new(3.0, 1.5));
+        assert!((d - 0.5).abs() < 1e-12, "{d}");
+        // Ending short of it: the gap from the end point.
+        let d = r.distance_to_segment(Vec2::new(-5.0, 0.0), Vec2::new(-2.0, 0.0));
+        assert!((d - 1.0).abs() < 1e-12, "{d}");
+        // Passing a corner diagonally (the line x + y = 5): the corner (1, 1) is 3 / √2 from it.
+        let d = r.distance_to_segment(Vec2::new(2.0, 3.0), Vec2::new(3.0, 2.0));
+        assert!((d - 3.0 / 2.0_f64.sqrt()).abs() < 1e-9, "{d}");
     }
 }

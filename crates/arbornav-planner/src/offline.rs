@@ -59,6 +59,10 @@ pub struct OfflineModel {
 /// Most belief states whose search results are kept; the cache is emptied when it is full.
 const SEARCH_CACHE_ENTRIES: usize = 4096;
 
+/// How much shorter the robot's reach is in the belief plans are searched on, metres (see
+/// [`OfflineModel::planning`]): about two standard deviations of a position estimate from nearby.
+const PLAN_REACH_MARGIN_M: f64 = 0.1;
+
 impl Default for OfflineModel {
     fn default() -> Self {
         Self::new()
@@ -183,6 +187,16 @@ impl OfflineModel {
         model
     }
 
+    /// The belief plans are searched on: as `belief`, with the robot's reach [`PLAN_REACH_MARGIN_M`]
+    /// shorter, so that no plan climbs from a box whose estimated distance to the next top is just inside
+    /// the reach (a revised estimate then refutes the last climb with the robot already on the box).
+    /// Plans already in the tree are checked on the belief itself, and it is searched too when this
+    /// finds nothing.
+    fn planning(mut belief: SceneModel) -> SceneModel {
+        belief.robot_spec.reach_m = (belief.robot_spec.reach_m - PLAN_REACH_MARGIN_M).max(0.0);
+        belief
+    }
+
     fn limits(&self, max_steps: u32) -> SearchLimits {
         SearchLimits {
             max_len: self.limits.max_len.min(max_steps as usize),
@@ -231,13 +245,17 @@ impl OfflineModel {
         let goal = &scene.goal;
         let allowed =
             |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !is_banned(f, failed));
-        let found: Vec<Plan> = self
-            .search(belief, goal, max_steps)
-            .into_iter()
-            .filter(allowed)
-            .collect();
-        if !found.is_empty() {
-            return found;
+        // With a margin on the reach first; on the belief itself only when that finds nothing (the robot
+        // already on a box a little farther from the next top than the margin allows must still climb on).
+        for b in [&Self::planning(belief.clone()), belief] {
+            let found: Vec<Plan> = self
+                .search(b, goal, max_steps)
+                .into_iter()
+                .filter(allowed)
+                .collect();
+            if !found.is_empty() {
+                return found;
+            }
         }
         // Boxes whose estimates are uncertain, nearest first: looking at them from closer may reveal a stair.
         let here = belief.robot.position_m.xy();
@@ -260,10 +278,8 @@ impl OfflineModel {
             .iter()
             .map(|c| Vec2::new(c[0], c[1]))
             .collect();
-        explore(belief, goal, &uncertain, &unseen)
-            .into_iter()
-            .filter(|p| allowed(p) && p.len() <= max_steps as usize)
-            .collect()
+        let fits = |p: &Plan| allowed(p) && p.len() <= max_steps as usize;
+        explore(belief, goal, &uncertain, &unseen, &fits)
     }
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
@@ -511,6 +527,8 @@ const LOOK_MIN_CELLS: usize = 3;
 const LOOK_CHECKS: usize = 8;
 /// Most candidate points scored for a look (the grid is coarsened to stay under it).
 const LOOK_POINTS: f64 = 400.0;
+/// The share of the best look's rate (cells per second) that another look must reach to be offered too.
+const LOOK_RATE_BAND: f64 = 0.8;
 /// Seconds added to a plan's duration when rating what it reveals per second (so that a look of a few
 /// cells right here does not outrank a wide one a little farther).
 const LOOK_OVERHEAD_S: f64 = 5.0;
@@ -527,12 +545,19 @@ fn explore(
     goal: &ObjectId,
     uncertain: &[ObjectId],
     unseen: &[Vec2],
+    allowed: &dyn Fn(&Plan) -> bool,
 ) -> Vec<Plan> {
-    let closer = look_closer(belief, goal, uncertain);
+    let closer: Vec<Plan> = look_closer(belief, goal, uncertain)
+        .into_iter()
+        .filter(allowed)
+        .collect();
     if !closer.is_empty() {
         return closer;
     }
-    let around = explore_around(belief, goal);
+    let around: Vec<Plan> = explore_around(belief, goal)
+        .into_iter()
+        .filter(allowed)
+        .collect();
     if unseen.is_empty() || belief.robot.standing_on.is_some() {
         return around;
     }
@@ -545,17 +570,33 @@ fn explore(
         })
         .collect();
     // The goal's surroundings first: while a walk around it (or a push clearing the way there) still reveals
-    // something, those plans, in their own order (what stands by the goal is what a stair is built from, and
-    // a push that clears the way there is progress too). Only when none would, walks to wherever the unseen
-    // part of the area is.
+    // something, those of them that do, in their own order (what stands by the goal is what a stair is built
+    // from, and a push that clears the way there is progress too), and only those: the tree prefers the
+    // quickest of what it is offered, and a quick walk that shows nothing new is a step lost (offered, it
+    // makes the robot walk back and forth between two sides). Only when none would, walks to wherever the
+    // unseen part of the area is.
     if rated.iter().any(|(gain, _)| *gain >= LOOK_MIN_CELLS) {
-        return rated.into_iter().map(|(_, p)| p).collect();
+        return rated
+            .into_iter()
+            .filter(|(gain, _)| *gain >= LOOK_MIN_CELLS)
+            .map(|(_, p)| p)
+            .collect();
     }
-    rated.extend(look_walks(belief, unseen));
+    rated.extend(
+        look_walks(belief, unseen)
+            .into_iter()
+            .filter(|(_, p)| allowed(p)),
+    );
     if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
         return rated.into_iter().map(|(_, p)| p).collect();
     }
+    // Again only what reveals something (see above), and of that only what reveals nearly as much per
+    // second as the best: the tree takes the quickest plan it is offered, so a quick walk that shows a
+    // few cells must not be offered beside one that shows many.
+    rated.retain(|(gain, _)| *gain >= LOOK_MIN_CELLS);
     let rate = |(gain, p): &(usize, Plan)| *gain as f64 / (p.cost_s.max(0.0) + LOOK_OVERHEAD_S);
+    let best = rated.iter().map(rate).fold(0.0, f64::max);
+    rated.retain(|r| rate(r) >= LOOK_RATE_BAND * best);
     rated.sort_by(|a, b| {
         rate(b)
             .total_cmp(&rate(a))
@@ -581,9 +622,21 @@ fn end_state(belief: &SceneModel, plan: &Plan) -> Option<SceneModel> {
     Some(m)
 }
 
-/// How many of the `unseen` cells the robot of `m` covers from where it stands, facing where it faces.
+/// How far the heading a walk really ends in may differ from the one the belief predicts, radians: the
+/// real path goes around what the belief does not know, and the estimates move the waypoints.
+const LOOK_YAW_SLACK_RAD: f64 = 0.35;
+
+/// How many of the `unseen` cells the robot of `m` covers from where it stands, facing where it faces, or
+/// [`LOOK_YAW_SLACK_RAD`] to either side, whichever covers fewest: a look counts for what it reveals even if
+/// the walk ends turned a little (a prediction that holds only for the exact heading makes the robot walk
+/// back and forth between two places that each promise what they never show).
 fn revealed(m: &SceneModel, unseen: &[(Vec2, usize)]) -> usize {
-    seen_from(m, unseen, (m.robot.position_m, m.robot.yaw_rad))
+    let p = m.robot.position_m;
+    [-LOOK_YAW_SLACK_RAD, 0.0, LOOK_YAW_SLACK_RAD]
+        .iter()
+        .map(|d| seen_from(m, unseen, (p, m.robot.yaw_rad + d)))
+        .min()
+        .unwrap_or(0)
 }
 
 /// The weights of the `unseen` cells a robot at `pose` would cover.
@@ -626,11 +679,25 @@ fn look_walks(belief: &SceneModel, unseen: &[(Vec2, usize)]) -> Vec<(usize, Plan
         .sqrt()
         .max(1.0);
     let speed = belief.robot_spec.walk_speed_m_s.max(0.1);
-    let mut candidates: Vec<(f64, Vec2)> = grid_points(belief, step)
+    // Where to stand, it knows best where it has looked: a point in an unseen cell may be inside what has
+    // not been seen yet (a walk there fails as blocked). Points in unseen cells only when no seen one is
+    // left.
+    let in_unseen = |p: Vec2| {
+        unseen
+            .iter()
+            .any(|(c, _)| (p.x - c.x).abs() <= 0.5 && (p.y - c.y).abs() <= 0.5)
+    };
+    let mut points: Vec<Vec2> = grid_points(belief, step)
         .into_iter()
         .filter(|p| {
             p.distance(here.xy()) > 1.0 && !belief.objects.iter().any(|o| o.footprint.contains(*p))
         })
+        .collect();
+    if points.iter().any(|p| !in_unseen(*p)) {
+        points.retain(|p| !in_unseen(*p));
+    }
+    let mut candidates: Vec<(f64, Vec2)> = points
+        .into_iter()
         .filter_map(|p| {
             let d = p - here.xy();
             let pose = (arbornav_core::Vec3::new(p.x, p.y, here.z), d.y.atan2(d.x));
@@ -649,8 +716,9 @@ fn look_walks(belief: &SceneModel, unseen: &[(Vec2, usize)]) -> Vec<(usize, Plan
         .take(LOOK_CHECKS)
         .filter_map(|(_, p)| {
             let walk = Primitive::walk_to(Target::point(p.x, p.y));
-            let e = belief.check(&walk).ok()?;
-            let gain = seen_from(belief, unseen, (e.robot.position_m, e.robot.yaw_rad));
+            let mut end = belief.clone();
+            let e = end.apply(&walk).ok()?;
+            let gain = revealed(&end, unseen);
             (gain >= LOOK_MIN_CELLS).then(|| {
                 (
                     gain,
@@ -708,6 +776,28 @@ fn explore_around(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
         let n = belief.area.len().max(1) as f64;
         let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
         out.extend(walk_towards(belief, centroid, 1.0, 24));
+        if out.is_empty() {
+            // Nothing towards the middle can be reached: a box may close the way there (a gap in a barrier).
+            // One push first, then the walk, as beside a goal that cannot be reached below.
+            for push in candidate_primitives(belief)
+                .into_iter()
+                .filter(|p| p.skill() == SkillKind::PushTo)
+            {
+                let mut m = belief.clone();
+                let Ok(e) = m.apply(&push) else { continue };
+                if let Some(w) = walk_towards(&m, centroid, 1.0, 6).into_iter().next() {
+                    out.push(Plan {
+                        cost_s: e.duration_s + w.cost_s,
+                        primitives: vec![push, w.primitives[0].clone()],
+                    });
+                }
+            }
+            out.sort_by(|a, b| {
+                a.cost_s
+                    .total_cmp(&b.cost_s)
+                    .then_with(|| a.key().cmp(&b.key()))
+            });
+        }
         return out;
     }
     let walks: Vec<Primitive> = Side::ALL
@@ -749,25 +839,27 @@ fn explore_around(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
             }
         }
     }
-    if out.is_empty()
-        && belief.robot.standing_on.is_none()
-        && let Some(g) = belief.object(goal)
-    {
-        // Nothing beside the goal is reachable: get as close to it as the belief allows.
-        out.extend(walk_towards(belief, g.center(), 0.5, 30));
-    }
     out.sort_by(|a, b| {
         a.len()
             .cmp(&b.len())
             .then(a.cost_s.total_cmp(&b.cost_s))
             .then_with(|| a.key().cmp(&b.key()))
     });
+    if out.is_empty()
+        && belief.robot.standing_on.is_none()
+        && let Some(g) = belief.object(goal)
+    {
+        // Nothing beside the goal is reachable: get as close to it as the belief allows (nearest first).
+        out.extend(walk_towards(belief, g.center(), 0.5, 30));
+    }
     out
 }
 
-/// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot),
-/// trying at most `tries` points, nearest first: an exploration fallback, so its cost is bounded.
-fn walk_towards(belief: &SceneModel, towards: Vec2, step_m: f64, tries: usize) -> Option<Plan> {
+/// Walks to the [`TOWARDS_PLANS`] reachable points of a `step_m` grid nearest to `towards` (at least
+/// `step_m` from the robot), trying at most `tries` points, nearest first: an exploration fallback, so its
+/// cost is bounded; more than one, so that a walk that failed (and is not tried again from here) leaves the
+/// next one.
+fn walk_towards(belief: &SceneModel, towards: Vec2, step_m: f64, tries: usize) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
     let mut points = grid_points(belief, step_m);
     points.retain(|p| p.distance(here) > step_m);
@@ -777,14 +869,22 @@ fn walk_towards(belief: &SceneModel, towards: Vec2, step_m: f64, tries: usize) -
             .then(a.x.total_cmp(&b.x))
             .then(a.y.total_cmp(&b.y))
     });
-    points.into_iter().take(tries).find_map(|p| {
-        let w = Primitive::walk_to(Target::point(p.x, p.y));
-        belief.check(&w).ok().map(|e| Plan {
-            primitives: vec![w],
-            cost_s: e.duration_s,
+    points
+        .into_iter()
+        .take(tries)
+        .filter_map(|p| {
+            let w = Primitive::walk_to(Target::point(p.x, p.y));
+            belief.check(&w).ok().map(|e| Plan {
+                primitives: vec![w],
+                cost_s: e.duration_s,
+            })
         })
-    })
+        .take(TOWARDS_PLANS)
+        .collect()
 }
+
+/// How many walks [`walk_towards`] offers.
+const TOWARDS_PLANS: usize = 3;
 
 /// Points of a grid of `step_m` inside the area, row by row.
 fn grid_points(belief: &SceneModel, step_m: f64) -> Vec<Vec2> {

@@ -95,13 +95,16 @@ impl PerfectEnv {
                 self.time_s += infeasible.duration_s;
                 let detail = self.hide_unseen(&infeasible.detail);
                 // What stopped the robot, it has now met: it is in memory from the next observation on.
-                let met: Vec<ObjectId> = self
+                let mut met: Vec<ObjectId> = self
                     .world
                     .objects()
                     .map(|o| o.id.clone())
                     .filter(|id| !self.perception.knows(id))
                     .filter(|id| infeasible.blockers.contains(id))
                     .collect();
+                if infeasible.blockers.is_empty() {
+                    met = self.unseen_on_the_way(primitive);
+                }
                 for id in met {
                     self.perception
                         .encounter(&id, &self.world, self.executed.saturating_add(1));
@@ -123,6 +126,46 @@ impl PerfectEnv {
                 SkillOutcome::succeeded(detail, effect.duration_s)
             }
         }
+    }
+
+    /// A primitive that failed with no object to blame (no path for the walk, no way to the side a push
+    /// starts from) but would run if the objects the robot has not seen were not there: the unseen objects
+    /// the robot meets trying, as a robot that walks the way it believes free and meets what closes it
+    /// (within its half width and 0.1 m of its path), then tries the next way, until none is left. Empty
+    /// when the failure does not depend on unseen objects.
+    fn unseen_on_the_way(&self, primitive: &Primitive) -> Vec<ObjectId> {
+        let truth = self.ground_truth_model();
+        let clearance = self.task.robot.width_m / 2.0 + 0.1;
+        let mut met: Vec<ObjectId> = Vec::new();
+        loop {
+            let mut known = truth.clone();
+            known
+                .objects
+                .retain(|o| self.perception.knows(&o.id) || met.contains(&o.id));
+            let Ok(effect) = known.check(primitive) else {
+                break;
+            };
+            let near_path = |o: &crate::world::TruthObject| {
+                let footprint = o.footprint();
+                effect
+                    .robot_path
+                    .windows(2)
+                    .any(|w| footprint.distance_to_segment(w[0], w[1]) <= clearance)
+            };
+            let more: Vec<ObjectId> = self
+                .world
+                .objects()
+                .filter(|o| !self.perception.knows(&o.id) && !met.contains(&o.id))
+                .filter(|o| near_path(o))
+                .map(|o| o.id.clone())
+                .collect();
+            if more.is_empty() {
+                break;
+            }
+            met.extend(more);
+        }
+        met.sort();
+        met
     }
 
     /// The ground-truth rules explain failures with object names ("would overlap green_box"); an object the

@@ -89,3 +89,79 @@ async fn a_revised_stair_prunes_its_whole_branch() {
     }
     assert!(successes >= 9, "{successes}/10 episodes reached the goal");
 }
+
+/// A scene of the committed suite (`assets/suites/standard/`).
+fn suite_scene(file: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/suites/standard")
+        .join(file);
+    Scenario::from_path(&path).unwrap()
+}
+
+/// Successes of the full method over seeds 0..10, and every episode's steps.
+async fn successes(s: &Scenario) -> (u32, Vec<Vec<(Primitive, Option<FailureReason>)>>) {
+    let mut ok = 0;
+    let mut all = Vec::new();
+    for seed in 0..10 {
+        let (summary, executed) = run(s, seed).await;
+        ok += u32::from(summary.success);
+        all.push(executed);
+    }
+    (ok, all)
+}
+
+/// Exploration that does not walk back and forth: the box the stair needs stands behind the platform, and
+/// each walk around it must show something new. Before, the robot walked between two sides of the platform
+/// whose views it had already seen (the tree takes the quickest plan it is offered, and the quickest walk
+/// showed nothing) until the budget ran out.
+#[tokio::test]
+async fn exploring_never_walks_back_to_a_view_already_seen() {
+    let (ok, episodes) = successes(&suite_scene("l1-s2026-008.toml")).await;
+    for executed in &episodes {
+        let walks: Vec<String> = executed
+            .iter()
+            .filter(|(p, _)| matches!(p, Primitive::WalkTo { .. }))
+            .map(|(p, _)| p.key())
+            .collect();
+        assert!(
+            !walks.windows(3).any(|w| w[0] == w[2] && w[0] != w[1]),
+            "back and forth between two places: {executed:?}"
+        );
+    }
+    assert!(ok >= 9, "{ok}/10 episodes reached the goal");
+}
+
+/// Class 4 for walks: the robot starts behind a barrier whose far end it has not seen, and the only gap is
+/// closed by a box. A walk past the barrier finds no path; what closed the way (the unseen end of the
+/// barrier) is met, so the next plan pushes the box out of the gap instead of trying one unreachable point
+/// after another (before: every episode gave up after a few failed walks, or a failed walk left no other
+/// plan at all).
+#[tokio::test]
+async fn a_walk_that_finds_no_path_meets_the_unseen_wall_that_closed_it() {
+    let (ok, episodes) = successes(&suite_scene("l2-s2026-013.toml")).await;
+    for executed in &episodes {
+        let unreachable = executed
+            .iter()
+            .filter(|(_, f)| *f == Some(FailureReason::Unreachable))
+            .count();
+        assert!(
+            unreachable <= 1,
+            "{unreachable} walks found no path: {executed:?}"
+        );
+    }
+    // Steps lost to walks into what was not seen yet (the platform itself, behind the barrier) still cost
+    // some episodes their budget.
+    assert!(ok >= 5, "{ok}/10 episodes reached the goal");
+}
+
+/// The goal is hidden behind a barrier as high as the robot's eye, and the barrier's one gap is closed by a
+/// box: nothing towards the middle of the area can be reached. Exploring clears the way first (one push,
+/// then the walk); before, the proposer found no plan at all and the episode ended before its first step.
+#[tokio::test]
+async fn an_unseen_goal_behind_a_closed_gap_is_reached_by_clearing_the_gap() {
+    let (ok, episodes) = successes(&suite_scene("l3-s2026-024.toml")).await;
+    for executed in &episodes {
+        assert!(!executed.is_empty(), "gave up before the first step");
+    }
+    assert!(ok >= 9, "{ok}/10 episodes reached the goal");
+}
