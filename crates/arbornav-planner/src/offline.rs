@@ -245,9 +245,11 @@ impl OfflineModel {
         let goal = &scene.goal;
         let allowed =
             |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !is_banned(f, failed));
-        // With a margin on the reach first; on the belief itself only when that finds nothing (the robot
-        // already on a box a little farther from the next top than the margin allows must still climb on).
-        for b in [&Self::planning(belief.clone()), belief] {
+        // With a margin on the reach; on the belief itself too when that finds nothing and the robot stands
+        // on a box already (a little farther from the next top than the margin allows, it must still climb
+        // on; from the ground, a second search would double the cost of every exploring step).
+        let plain = belief.robot.standing_on.is_some().then_some(belief);
+        for b in std::iter::once(&Self::planning(belief.clone())).chain(plain) {
             let found: Vec<Plan> = self
                 .search(b, goal, max_steps)
                 .into_iter()
@@ -554,7 +556,7 @@ fn explore(
     if !closer.is_empty() {
         return closer;
     }
-    let around: Vec<Plan> = explore_around(belief, goal)
+    let around: Vec<Plan> = explore_around(belief, goal, allowed)
         .into_iter()
         .filter(allowed)
         .collect();
@@ -765,7 +767,11 @@ fn look_closer(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> 
 
 /// Walk beside the goal (a side it is not already at), or push one box out of the way first; when the goal
 /// has not been seen at all, walk towards the middle of the area. Sorted by (length, time, key).
-fn explore_around(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
+fn explore_around(
+    belief: &SceneModel,
+    goal: &ObjectId,
+    allowed: &dyn Fn(&Plan) -> bool,
+) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
     let moves_away = |e: &arbornav_core::Effect| e.robot.position_m.xy().distance(here) > 0.3;
     let mut out: Vec<Plan> = Vec::new();
@@ -775,17 +781,29 @@ fn explore_around(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
         }
         let n = belief.area.len().max(1) as f64;
         let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
-        out.extend(walk_towards(belief, centroid, 1.0, 24));
+        out.extend(walk_towards(belief, centroid, 1.0, 24, allowed));
         if out.is_empty() {
             // Nothing towards the middle can be reached: a box may close the way there (a gap in a barrier).
             // One push first, then the walk, as beside a goal that cannot be reached below.
-            for push in candidate_primitives(belief)
+            // The nearest boxes' pushes only: each try is a path search that fails across the whole
+            // reachable area, and a field holds hundreds of pushes.
+            let mut pushes: Vec<(f64, Primitive)> = candidate_primitives(belief)
                 .into_iter()
                 .filter(|p| p.skill() == SkillKind::PushTo)
-            {
+                .map(|p| {
+                    let d = p
+                        .objects()
+                        .first()
+                        .and_then(|id| belief.object(id))
+                        .map_or(f64::INFINITY, |o| o.footprint.distance_to_point(here));
+                    (d, p)
+                })
+                .collect();
+            pushes.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
+            for (_, push) in pushes.into_iter().take(CLEARING_PUSHES) {
                 let mut m = belief.clone();
                 let Ok(e) = m.apply(&push) else { continue };
-                if let Some(w) = walk_towards(&m, centroid, 1.0, 6).into_iter().next() {
+                if let Some(w) = walk_towards(&m, centroid, 1.0, 4, allowed) {
                     out.push(Plan {
                         cost_s: e.duration_s + w.cost_s,
                         primitives: vec![push, w.primitives[0].clone()],
@@ -850,16 +868,24 @@ fn explore_around(belief: &SceneModel, goal: &ObjectId) -> Vec<Plan> {
         && let Some(g) = belief.object(goal)
     {
         // Nothing beside the goal is reachable: get as close to it as the belief allows (nearest first).
-        out.extend(walk_towards(belief, g.center(), 0.5, 30));
+        out.extend(walk_towards(belief, g.center(), 0.5, 30, allowed));
     }
     out
 }
 
-/// Walks to the [`TOWARDS_PLANS`] reachable points of a `step_m` grid nearest to `towards` (at least
-/// `step_m` from the robot), trying at most `tries` points, nearest first: an exploration fallback, so its
-/// cost is bounded; more than one, so that a walk that failed (and is not tried again from here) leaves the
-/// next one.
-fn walk_towards(belief: &SceneModel, towards: Vec2, step_m: f64, tries: usize) -> Vec<Plan> {
+/// Most pushes tried to clear the way towards the middle of the area while the goal is unseen.
+const CLEARING_PUSHES: usize = 12;
+
+/// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot)
+/// that `allowed` lets through (a walk that failed from here is not tried again, and the next point
+/// serves), trying at most `tries` points, nearest first: an exploration fallback, so its cost is bounded.
+fn walk_towards(
+    belief: &SceneModel,
+    towards: Vec2,
+    step_m: f64,
+    tries: usize,
+    allowed: &dyn Fn(&Plan) -> bool,
+) -> Option<Plan> {
     let here = belief.robot.position_m.xy();
     let mut points = grid_points(belief, step_m);
     points.retain(|p| p.distance(here) > step_m);
@@ -869,22 +895,18 @@ fn walk_towards(belief: &SceneModel, towards: Vec2, step_m: f64, tries: usize) -
             .then(a.x.total_cmp(&b.x))
             .then(a.y.total_cmp(&b.y))
     });
-    points
-        .into_iter()
-        .take(tries)
-        .filter_map(|p| {
-            let w = Primitive::walk_to(Target::point(p.x, p.y));
-            belief.check(&w).ok().map(|e| Plan {
+    points.into_iter().take(tries).find_map(|p| {
+        let w = Primitive::walk_to(Target::point(p.x, p.y));
+        belief
+            .check(&w)
+            .ok()
+            .map(|e| Plan {
                 primitives: vec![w],
                 cost_s: e.duration_s,
             })
-        })
-        .take(TOWARDS_PLANS)
-        .collect()
+            .filter(|plan| allowed(plan))
+    })
 }
-
-/// How many walks [`walk_towards`] offers.
-const TOWARDS_PLANS: usize = 3;
 
 /// Points of a grid of `step_m` inside the area, row by row.
 fn grid_points(belief: &SceneModel, step_m: f64) -> Vec<Vec2> {
