@@ -165,28 +165,37 @@ impl Rect {
         let dy = (self.min.y - p.y).max(0.0).max(p.y - self.max.y);
         dx.hypot(dy)
     }
+    /// Where the segment from `a` to `b` first enters the rectangle (its boundary included), as a fraction
+    /// of its length; `None` when it misses it (slab method).
+    pub fn segment_entry(&self, a: Vec2, b: Vec2) -> Option<f64> {
+        let d = b - a;
+        let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+        for (p, dp, lo, hi) in [
+            (a.x, d.x, self.min.x, self.max.x),
+            (a.y, d.y, self.min.y, self.max.y),
+        ] {
+            if dp.abs() < 1e-12 {
+                if p < lo || p > hi {
+                    return None;
+                }
+            } else {
+                let (mut ta, mut tb) = ((lo - p) / dp, (hi - p) / dp);
+                if ta > tb {
+                    std::mem::swap(&mut ta, &mut tb);
+                }
+                t0 = t0.max(ta);
+                t1 = t1.min(tb);
+                if t0 > t1 {
+                    return None;
+                }
+            }
+        }
+        Some(t0)
+    }
     /// Euclidean distance from the segment `a`–`b` to the rectangle (0 where the segment touches or
     /// crosses it).
     pub fn distance_to_segment(&self, a: Vec2, b: Vec2) -> f64 {
-        let crosses = {
-            // Liang–Barsky clipping of the segment against the rectangle.
-            let d = b - a;
-            let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-            [
-                (a.x, d.x, self.min.x, self.max.x),
-                (a.y, d.y, self.min.y, self.max.y),
-            ]
-            .iter()
-            .all(|&(p, dp, lo, hi)| {
-                if dp.abs() < 1e-12 {
-                    return p >= lo && p <= hi;
-                }
-                let (ta, tb) = ((lo - p) / dp, (hi - p) / dp);
-                t0 = t0.max(ta.min(tb));
-                t1 = t1.min(ta.max(tb));
-                t0 <= t1
-            })
-        };
+        let crosses = self.segment_entry(a, b).is_some();
         if crosses {
             return 0.0;
         }

@@ -556,33 +556,10 @@ pub fn covers(
     let eye = p.z + spec.height_m;
     !belief.objects.iter().any(|o| {
         !o.footprint.contains(from)
-            && segment_entry(from, c, &o.footprint)
+            && o.footprint
+                .segment_entry(from, c)
                 .is_some_and(|t| o.top_m() > eye - (eye - SEEN_TARGET_Z_M) * t)
     })
-}
-
-/// Where the segment from `a` to `b` first enters `r`, as a fraction of its length (slab method).
-fn segment_entry(a: Vec2, b: Vec2, r: &Rect) -> Option<f64> {
-    let d = b - a;
-    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    for (p, dp, lo, hi) in [(a.x, d.x, r.min.x, r.max.x), (a.y, d.y, r.min.y, r.max.y)] {
-        if dp.abs() < 1e-12 {
-            if p < lo || p > hi {
-                return None;
-            }
-        } else {
-            let (mut ta, mut tb) = ((lo - p) / dp, (hi - p) / dp);
-            if ta > tb {
-                std::mem::swap(&mut ta, &mut tb);
-            }
-            t0 = t0.max(ta);
-            t1 = t1.min(tb);
-            if t0 > t1 {
-                return None;
-            }
-        }
-    }
-    Some(t0)
 }
 
 /// Free gaps narrower than [`MAX_LISTED_GAP_M`] between footprints that face each other (their extents

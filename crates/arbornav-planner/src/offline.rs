@@ -633,10 +633,18 @@ const LOOK_YAW_SLACK_RAD: f64 = 0.35;
 /// the walk ends turned a little (a prediction that holds only for the exact heading makes the robot walk
 /// back and forth between two places that each promise what they never show).
 fn revealed(m: &SceneModel, unseen: &[(Vec2, usize)]) -> usize {
-    let p = m.robot.position_m;
+    revealed_at(m, unseen, &m.robot)
+}
+
+/// [`revealed`] for the robot state `robot` among the objects of `m`.
+fn revealed_at(
+    m: &SceneModel,
+    unseen: &[(Vec2, usize)],
+    robot: &arbornav_core::RobotState,
+) -> usize {
     [-LOOK_YAW_SLACK_RAD, 0.0, LOOK_YAW_SLACK_RAD]
         .iter()
-        .map(|d| seen_from(m, unseen, (p, m.robot.yaw_rad + d)))
+        .map(|d| seen_from(m, unseen, (robot.position_m, robot.yaw_rad + d)))
         .min()
         .unwrap_or(0)
 }
@@ -718,9 +726,9 @@ fn look_walks(belief: &SceneModel, unseen: &[(Vec2, usize)]) -> Vec<(usize, Plan
         .take(LOOK_CHECKS)
         .filter_map(|(_, p)| {
             let walk = Primitive::walk_to(Target::point(p.x, p.y));
-            let mut end = belief.clone();
-            let e = end.apply(&walk).ok()?;
-            let gain = revealed(&end, unseen);
+            // A walk moves no object: the objects of the belief hide what they hide from its end too.
+            let e = belief.check(&walk).ok()?;
+            let gain = revealed_at(belief, unseen, &e.robot);
             (gain >= LOOK_MIN_CELLS).then(|| {
                 (
                     gain,
@@ -787,9 +795,7 @@ fn explore_around(
             // One push first, then the walk, as beside a goal that cannot be reached below.
             // The nearest boxes' pushes only: each try is a path search that fails across the whole
             // reachable area, and a field holds hundreds of pushes.
-            let mut pushes: Vec<(f64, Primitive)> = candidate_primitives(belief)
-                .into_iter()
-                .filter(|p| p.skill() == SkillKind::PushTo)
+            let mut nearest: Vec<(f64, Primitive)> = pushes(belief)
                 .map(|p| {
                     let d = p
                         .objects()
@@ -799,17 +805,11 @@ fn explore_around(
                     (d, p)
                 })
                 .collect();
-            pushes.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
-            for (_, push) in pushes.into_iter().take(CLEARING_PUSHES) {
-                let mut m = belief.clone();
-                let Ok(e) = m.apply(&push) else { continue };
-                if let Some(w) = walk_towards(&m, centroid, 1.0, 4, allowed) {
-                    out.push(Plan {
-                        cost_s: e.duration_s + w.cost_s,
-                        primitives: vec![push, w.primitives[0].clone()],
-                    });
-                }
-            }
+            nearest.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
+            let first = nearest.into_iter().take(CLEARING_PUSHES).map(|(_, p)| p);
+            out.extend(push_then_walk(belief, first, |m| {
+                walk_towards(m, centroid, 1.0, 4, allowed)
+            }));
             out.sort_by(|a, b| {
                 a.cost_s
                     .total_cmp(&b.cost_s)
@@ -831,12 +831,7 @@ fn explore_around(
     if out.is_empty() && belief.robot.standing_on.is_none() {
         // One push (any candidate of the search), then a walk to one of the two goal sides nearest the
         // robot after the push: at most two walk searches per push keeps this fallback cheap.
-        for push in candidate_primitives(belief)
-            .into_iter()
-            .filter(|p| p.skill() == SkillKind::PushTo)
-        {
-            let mut m = belief.clone();
-            let Ok(e) = m.apply(&push) else { continue };
+        out.extend(push_then_walk(belief, pushes(belief), |m| {
             let at = m.robot.position_m.xy();
             let dist = |w: &Primitive| {
                 w.target()
@@ -845,17 +840,13 @@ fn explore_around(
             };
             let mut sides: Vec<&Primitive> = walks.iter().collect();
             sides.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
-            if let Some((w, e2)) = sides
-                .into_iter()
-                .take(2)
-                .find_map(|w| m.check(w).ok().map(|e2| (w, e2)))
-            {
-                out.push(Plan {
-                    primitives: vec![push.clone(), w.clone()],
-                    cost_s: e.duration_s + e2.duration_s,
-                });
-            }
-        }
+            sides.into_iter().take(2).find_map(|w| {
+                m.check(w).ok().map(|e| Plan {
+                    primitives: vec![w.clone()],
+                    cost_s: e.duration_s,
+                })
+            })
+        }));
     }
     out.sort_by(|a, b| {
         a.len()
@@ -871,6 +862,33 @@ fn explore_around(
         out.extend(walk_towards(belief, g.center(), 0.5, 30, allowed));
     }
     out
+}
+
+/// The pushes among the search's candidate primitives.
+fn pushes(belief: &SceneModel) -> impl Iterator<Item = Primitive> {
+    candidate_primitives(belief)
+        .into_iter()
+        .filter(|p| p.skill() == SkillKind::PushTo)
+}
+
+/// Two-step plans: each of `pushes` that runs on the belief, then the one-walk plan `walk` finds in the
+/// belief it leaves (pushes after which it finds none are left out).
+fn push_then_walk(
+    belief: &SceneModel,
+    pushes: impl Iterator<Item = Primitive>,
+    walk: impl Fn(&SceneModel) -> Option<Plan>,
+) -> Vec<Plan> {
+    pushes
+        .filter_map(|push| {
+            let mut m = belief.clone();
+            let e = m.apply(&push).ok()?;
+            let w = walk(&m)?;
+            Some(Plan {
+                cost_s: e.duration_s + w.cost_s,
+                primitives: std::iter::once(push).chain(w.primitives).collect(),
+            })
+        })
+        .collect()
 }
 
 /// Most pushes tried to clear the way towards the middle of the area while the goal is unseen.
@@ -896,15 +914,16 @@ fn walk_towards(
             .then(a.y.total_cmp(&b.y))
     });
     points.into_iter().take(tries).find_map(|p| {
-        let w = Primitive::walk_to(Target::point(p.x, p.y));
-        belief
-            .check(&w)
-            .ok()
-            .map(|e| Plan {
-                primitives: vec![w],
-                cost_s: e.duration_s,
-            })
-            .filter(|plan| allowed(plan))
+        let mut plan = Plan {
+            primitives: vec![Primitive::walk_to(Target::point(p.x, p.y))],
+            cost_s: 0.0,
+        };
+        // The ban first: it costs no path search.
+        if !allowed(&plan) {
+            return None;
+        }
+        plan.cost_s = belief.check(&plan.primitives[0]).ok()?.duration_s;
+        Some(plan)
     })
 }
 
