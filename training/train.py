@@ -417,6 +417,7 @@ def main() -> int:
                 "arbornav": training.__version__,
                 "source": source_revision(),
             },
+            "simulator_fingerprint": training.simulator_fingerprint(args.skill),
             "hyperparameters": {
                 "rollout_steps_per_env": args.rollout,
                 "iterations": iterations,

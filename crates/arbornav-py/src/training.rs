@@ -304,10 +304,21 @@ impl TractPolicy {
     }
 }
 
+/// The fingerprint of the simulator this binding was built with, as `skill`'s policy meets it
+/// (`arbornav_skills::simulator_fingerprint`): training writes it into each sidecar, and CI fails when a
+/// committed policy's differs from the current one.
+#[pyfunction]
+fn simulator_fingerprint(py: Python<'_>, skill: &str) -> PyResult<String> {
+    let kind = parse_skill(skill)?;
+    py.detach(|| arbornav_skills::simulator_fingerprint(kind))
+        .map_err(|err| PyRuntimeError::new_err(err.to_string()))
+}
+
 /// Fills the submodule `arbornav._native.training` (re-exported as `arbornav.training`).
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SkillVecEnv>()?;
     m.add_class::<TractPolicy>()?;
+    m.add_function(wrap_pyfunction!(simulator_fingerprint, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     let skills: Vec<&str> = SkillKind::ALL.iter().map(|kind| kind.as_str()).collect();
     m.add("SKILLS", skills)?;

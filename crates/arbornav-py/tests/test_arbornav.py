@@ -366,3 +366,21 @@ def test_training_environments_are_a_submodule() -> None:
     assert set(training.SKILLS) == {"walk_to", "push_to", "climb_onto"}
     env = training.SkillVecEnv("walk_to", 2, 0)
     assert env.reset().shape == (2, env.obs_dim)
+
+
+def test_the_wheel_simulates_what_the_committed_policies_were_trained_on() -> None:
+    """The binding has its own Cargo.lock: its simulator (Rapier's version included) must be the workspace's,
+    the one the committed policies were trained on (crates/arbornav-skills/tests/fingerprint.rs checks the
+    workspace side)."""
+    from arbornav import training
+
+    root = Path(__file__).resolve().parents[3]
+    override_path = root / "policies" / "simulator-override.json"
+    override = json.loads(override_path.read_text()).get("fingerprints", {}) if override_path.exists() else {}
+    for skill in training.SKILLS:
+        current = training.simulator_fingerprint(skill)
+        assert current.startswith("sha256:") and len(current) == len("sha256:") + 16
+        sidecar = json.loads((root / "policies" / f"{skill}.json").read_text())
+        assert current in (sidecar["training"].get("simulator_fingerprint"), override.get(skill)), skill
+    with pytest.raises(ValueError, match="unknown skill"):
+        training.simulator_fingerprint("fly_to")

@@ -104,8 +104,12 @@ const CHARACTER_OFFSET_M: f64 = 0.01;
 /// Autostep lifts the body when its front meets a step, before it is over it: the tops a rise may land
 /// on are those within this of the body's footprint, metres.
 const STEP_REACH_M: f64 = 0.1;
-/// Slack of the step limit of a rise, metres.
+/// How far a top may lie above the feet and still count as what they stand on, or below them and
+/// still count as what they landed on, metres (float slack of the controller's lifts and snaps).
 const LANDING_TOLERANCE_M: f64 = 0.02;
+/// Slack of the step limit itself, metres: a rise may exceed the limit by this much and no more, so
+/// a top 0.25 m up is climbed and one 0.26 m up is not (float slack of the f32 physics state).
+const STEP_LIMIT_SLACK_M: f64 = 0.003;
 /// The robot stands on a surface when its feet are within this of it, metres.
 const SUPPORT_TOLERANCE_M: f64 = 0.06;
 
@@ -413,14 +417,15 @@ fn body_overlaps(centre: Vec2, yaw: f64, half: Vec2, rect: &Rect, margin: f64) -
 }
 
 /// The character controller of the robot body: absolute autostep at the climb limit (none when the gait
-/// does not step up), 1 cm skin, slides.
+/// does not step up), 1 cm skin, slides. Rapier's autostep lifts the body by its `max_height` plus the
+/// skin, so the height it is given is the limit less the skin: the body then steps up exactly the limit.
 fn character_controller(max_step_m: f64, step_up: bool) -> KinematicCharacterController {
     KinematicCharacterController {
         up: Vector::Z,
         offset: CharacterLength::Absolute(CHARACTER_OFFSET_M as f32),
         slide: true,
         autostep: step_up.then_some(CharacterAutostep {
-            max_height: CharacterLength::Absolute(max_step_m as f32),
+            max_height: CharacterLength::Absolute((max_step_m - CHARACTER_OFFSET_M) as f32),
             min_width: CharacterLength::Absolute(0.05),
             include_dynamic_bodies: true,
         }),
@@ -588,7 +593,7 @@ impl World {
             o.top_m() > feet_after + LANDING_TOLERANCE_M
                 && body_overlaps(centre, yaw, Vec2::new(half.x, half.y), &o.footprint(), 0.01)
         });
-        !inside && feet_after <= from + max_step_m + LANDING_TOLERANCE_M
+        !inside && feet_after <= from + max_step_m + STEP_LIMIT_SLACK_M
     }
 
     /// Pushes the dynamic boxes the body ran into. Per box and step, the body applies along the contact

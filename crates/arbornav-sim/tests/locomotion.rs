@@ -226,3 +226,48 @@ mass_kg = 10.0
     }
     assert!(highest < 0.27, "the feet rose to {highest:.3} m");
 }
+
+/// Whether the body, driven straight at `forward` m/s for `seconds`, ever stands on `thing`.
+fn climbs(scenario: &Scenario, forward: f64, seconds: f64) -> bool {
+    let mut world = World::new(scenario);
+    let mut loco = Locomotion::default();
+    let steps = (seconds * 50.0).round() as usize;
+    (0..steps).any(|_| {
+        world.step_robot(&mut loco, VelocityCommand::new(forward, 0.0, 0.0), 0.02);
+        world.robot().standing_on == Some(ObjectId::from("thing"))
+    })
+}
+
+/// The step limit is exact: a top 0.25 m above the feet is climbed, one 0.255 m or more is not, at a
+/// slow and a fast walk, from the ground and from a lower box (Rapier's autostep lifts by its height
+/// plus the 1 cm skin, and the guard once allowed 2 cm over: 0.26 and 0.27 m were climbed).
+#[test]
+fn the_step_limit_is_exact() {
+    let from_box = |low: f64, high: f64| {
+        hall(&format!(
+            "[[objects]]\nid = \"low\"\nkind = \"box\"\ncolour = \"blue\"\nsize_m = [1.0, 1.0, {low}]\nposition_m = [3.0, 2.0]\nmovable = false\n\
+             [[objects]]\nid = \"thing\"\nkind = \"box\"\ncolour = \"red\"\nsize_m = [1.0, 1.0, {high}]\nposition_m = [4.0, 2.0]\nmovable = false\n"
+        ))
+    };
+    for forward in [0.3, 0.6, 1.0] {
+        assert!(
+            climbs(&step_scene(0.25), forward, 8.0),
+            "0.25 m at {forward} m/s"
+        );
+        assert!(
+            climbs(&from_box(0.2, 0.45), forward, 10.0),
+            "0.20 -> 0.45 m at {forward} m/s"
+        );
+        for h in [0.255, 0.26, 0.27] {
+            assert!(
+                !climbs(&step_scene(h), forward, 8.0),
+                "{h} m at {forward} m/s"
+            );
+            assert!(
+                !climbs(&from_box(0.2, 0.2 + h), forward, 10.0),
+                "0.20 -> {} m at {forward} m/s",
+                0.2 + h
+            );
+        }
+    }
+}

@@ -16,7 +16,7 @@
 //! be), left the feasible area, too high (the body could not step up), or timeout. A failed primitive leaves
 //! the world as the attempt left it. The planner sees only the task and the observations.
 
-use crate::skill::{SUBSTEPS, SkillGoal};
+use crate::skill::{SUBSTEPS, SkillGoal, gait_steps_up};
 use crate::train::command_of_action;
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::half_extent_along;
@@ -254,7 +254,7 @@ impl PhysicsEnv {
         goal: &SkillGoal,
         done: &SkillGoal,
     ) -> Result<Vec<ObjectId>, SkillError> {
-        self.loco.step_up = skill != SkillKind::PushTo;
+        self.loco.step_up = gait_steps_up(skill);
         let obs = goal.observe(&self.world, &self.loco)?;
         let action = self.policies.get(skill).act(&obs)?;
         let cmd = command_of_action(&action);

@@ -34,12 +34,14 @@
 //! ```
 mod error;
 mod executor;
+mod fingerprint;
 mod policy;
 mod skill;
 pub mod train;
 
 pub use error::SkillError;
 pub use executor::{PhysicsConfig, PhysicsEnv};
+pub use fingerprint::simulator_fingerprint;
 pub use policy::{
     ActionSpec, EMBEDDED_POLICIES, Evaluation, ObservationSpec, Policy, PolicySet, SIDECAR_FORMAT,
     Sidecar,
@@ -47,5 +49,5 @@ pub use policy::{
 pub use skill::{
     ACTION_NAMES, ACTION_SCALE, CLIMB_INSET_M, CONTROL_HZ, PHYSICS_HZ, PUSH_REST_M_S,
     PUSH_TOLERANCE_M, RAY_HEIGHT_M, RAY_RANGE_M, RAYS, SUBSTEPS, SkillGoal, SkillLayout,
-    WALK_TOLERANCE_M, WALK_YAW_TOLERANCE_RAD, max_episode_steps, range_rays,
+    WALK_TOLERANCE_M, WALK_YAW_TOLERANCE_RAD, gait_steps_up, max_episode_steps, range_rays,
 };

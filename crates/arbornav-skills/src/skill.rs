@@ -135,6 +135,15 @@ impl SkillLayout {
     }
 }
 
+/// Whether the gait of a skill steps up onto what it meets (Rapier's autostep, at most the step limit).
+/// Only `climb_onto` does: a walk or a push keeps its feet on the level it starts on, so that a walk
+/// brushing a low box slides along it instead of stepping half onto it (and falling, or standing on it
+/// when the next skill starts), and the robot never climbs the box it pushes. The same definition serves
+/// training and the executor.
+pub fn gait_steps_up(skill: SkillKind) -> bool {
+    skill == SkillKind::ClimbOnto
+}
+
 /// Longest training episode of a skill, policy steps.
 pub fn max_episode_steps(skill: SkillKind) -> u32 {
     match skill {

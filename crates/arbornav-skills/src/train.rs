@@ -6,7 +6,7 @@
 //! stream seeded by `(seed, i)`, so the same seed and the same actions give the same observations and
 //! rewards, whatever the number of threads of the trainer.
 
-use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, max_episode_steps};
+use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, gait_steps_up, max_episode_steps};
 use crate::{ACTION_SCALE, PHYSICS_HZ, Policy, SkillError};
 use arbornav_core::half_extent_along;
 use arbornav_core::{ObjectId, ObjectKind, RobotState, SkillKind, Vec2, Vec3};
@@ -211,6 +211,23 @@ fn polar(angle: f64) -> Vec2 {
     Vec2::new(angle.cos(), angle.sin())
 }
 
+/// Half the width of the robot's body, metres (0.31 m wide).
+const ROBOT_HALF_WIDTH_M: f64 = 0.155;
+
+fn wall(id: &str, centre: Vec2, size: Vec3) -> ObjectSpec {
+    ObjectSpec {
+        id: ObjectId::from(id),
+        kind: ObjectKind::Wall,
+        colour: "grey".to_string(),
+        size_m: size,
+        position_m: centre,
+        mass_kg: 1.0,
+        friction: 0.6,
+        movable: false,
+        height_bias_per_m: 0.0,
+    }
+}
+
 fn boxed(
     id: &str,
     centre: Vec2,
@@ -258,9 +275,9 @@ impl Episode {
             if let Some(robot) = teleport {
                 world.set_robot(robot);
             }
-            // The pushing gait keeps its feet on the ground (the executor does the same).
+            // Only the climbing gait steps up (the executor does the same).
             let mut loco = Locomotion {
-                step_up: skill != SkillKind::PushTo,
+                step_up: gait_steps_up(skill),
                 ..Locomotion::default()
             };
             // Settle: one step at rest, so that the robot stands on what it starts on.
@@ -392,6 +409,43 @@ fn walk_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
         position_m: start,
         yaw_rad: start_yaw,
     };
+    // A third of the docked targets lie at the end of a passage, as the approach poses of boxes that
+    // close a corridor's exit do: walls along the approach on one or both sides, 8-45 cm from the body's
+    // side, and the robot starting inside (a walk policy that had only met open docks stopped 0.3-0.4 m
+    // short of them, as "stuck"). Walls and approaches are axis-aligned, as the objects are.
+    let passage = docked && rng.random::<f64>() < 1.0 / 3.0;
+    if passage {
+        let axis = (yaw / (PI / 2.0)).round() * PI / 2.0;
+        let u = polar(axis);
+        let n = polar(axis + PI / 2.0);
+        let length = uniform(rng, 1.5, 3.5);
+        let sides: &[f64] = if rng.random::<f64>() < 0.5 {
+            &[-1.0, 1.0]
+        } else if rng.random::<f64>() < 0.5 {
+            &[-1.0]
+        } else {
+            &[1.0]
+        };
+        let mut free = [0.45_f64, 0.45]; // body-side clearance to the right (-n) and left (+n)
+        for (k, side) in sides.iter().enumerate() {
+            let gap = ROBOT_HALF_WIDTH_M + uniform(rng, 0.08, 0.45);
+            free[usize::from(*side > 0.0)] = gap - ROBOT_HALF_WIDTH_M;
+            let centre = target + n * (side * (gap + 0.1)) - u * (length / 2.0 - 0.3);
+            let along_x = u.x.abs() > 0.5;
+            let size = if along_x {
+                Vec3::new(length, 0.2, 1.0)
+            } else {
+                Vec3::new(0.2, length, 1.0)
+            };
+            s.objects.push(wall(&format!("passage_{k}"), centre, size));
+        }
+        let lateral = uniform(rng, -free[0].min(0.2), free[1].min(0.2));
+        s.start = StartPose {
+            position_m: target - u * uniform(rng, 1.0, length - 0.3) + n * lateral,
+            yaw_rad: axis + uniform(rng, -0.6, 0.6),
+        };
+    }
+    let start = s.start.position_m;
     if docked {
         let u = polar(yaw);
         let size = Vec3::new(
@@ -408,7 +462,12 @@ fn walk_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
                 .push(boxed("dock", centre, size, movable, 10.0, 0.6));
         }
     }
-    let n = (rng.random::<f64>() * 5.0) as usize;
+    // Obstacles in the open (none in a passage, which they would close).
+    let n = if passage {
+        0
+    } else {
+        (rng.random::<f64>() * 5.0) as usize
+    };
     for k in 0..n {
         let size = Vec3::new(
             uniform(rng, 0.3, 1.0),
@@ -565,6 +624,44 @@ fn climb_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Rob
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// About a sixth of the walk scenes dock the target at the end of a passage, and those scenes are
+    /// valid: the walls inside the hall, the robot inside the passage, clear of every object.
+    #[test]
+    fn some_walk_targets_are_docked_at_the_end_of_a_passage() {
+        let hall = Scenario::from_toml_str(HALL_TOML, "training-hall").expect("hall");
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (mut passages, mut valid) = (0, 0);
+        for _ in 0..600 {
+            let mut s = hall.clone();
+            walk_scene(&mut s, &mut rng);
+            if s.objects
+                .iter()
+                .any(|o| o.id.as_str().starts_with("passage"))
+            {
+                passages += 1;
+                if s.validate().is_ok() {
+                    valid += 1;
+                    let start = s.start.position_m;
+                    assert!(
+                        s.objects
+                            .iter()
+                            .all(|o| o.footprint().distance_to_point(start) > 0.15),
+                        "the robot starts inside an object: {:?}",
+                        s.start
+                    );
+                }
+            }
+        }
+        assert!(
+            (60..=140).contains(&passages),
+            "{passages} passages in 600 scenes"
+        );
+        assert!(
+            valid * 10 >= passages * 6,
+            "{valid} of {passages} passage scenes are valid"
+        );
+    }
 
     fn run(skill: SkillKind, seed: u64, steps: usize) -> (Vec<f32>, f64, usize) {
         let mut env = SkillVecEnv::new(skill, 4, seed).expect("env");

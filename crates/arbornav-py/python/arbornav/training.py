@@ -5,7 +5,8 @@ from ._native import training as _training
 
 SkillVecEnv = _training.SkillVecEnv
 TractPolicy = _training.TractPolicy
+simulator_fingerprint = _training.simulator_fingerprint
 SKILLS: list[str] = _training.SKILLS
 __version__: str = _training.__version__
 
-__all__ = ["SKILLS", "SkillVecEnv", "TractPolicy", "__version__"]
+__all__ = ["SKILLS", "SkillVecEnv", "TractPolicy", "__version__", "simulator_fingerprint"]
