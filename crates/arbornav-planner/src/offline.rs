@@ -286,7 +286,25 @@ impl OfflineModel {
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
         let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
-        let plans = self.plans(&belief, &f.scene, f.max_steps, &f.failed);
+        // The tree holds each primitive in its normal form (metric targets on the 5 cm grid), and that is
+        // what the evaluator rates and the executor runs: a plan is offered only if that form still
+        // works on the belief (checked for the first few, those `pick` draws from; a look point 2 cm from an obstacle's clearance can round into it, and a
+        // plan the evaluator then rates not executable is offered again at every proposal).
+        let plans: Vec<Plan> = self
+            .plans(&belief, &f.scene, f.max_steps, &f.failed)
+            .into_iter()
+            .take(4 * f.k.max(1) as usize)
+            .filter_map(|p| {
+                let primitives: Vec<Primitive> =
+                    p.primitives.iter().map(Primitive::normalized).collect();
+                run_plan(&belief, &primitives, &f.scene.goal)
+                    .0
+                    .then_some(Plan {
+                        primitives,
+                        cost_s: p.cost_s,
+                    })
+            })
+            .collect();
         let chosen = pick(&plans, f.k as usize, rng);
         json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
     }
@@ -927,15 +945,17 @@ fn walk_towards(
     })
 }
 
-/// Points of a grid of `step_m` inside the area, row by row.
+/// Points of a grid of `step_m` inside the area, row by row, each on the 5 cm grid of targets (the
+/// form the tree holds and the evaluator checks: see `propose`).
 fn grid_points(belief: &SceneModel, step_m: f64) -> Vec<Vec2> {
     let (lo, hi) = (belief.bounds.min, belief.bounds.max);
+    let snap = |v: f64| (v / arbornav_core::TARGET_GRID_M).round() * arbornav_core::TARGET_GRID_M;
     let mut points = Vec::new();
     let mut y = lo.y + step_m / 2.0;
     while y < hi.y {
         let mut x = lo.x + step_m / 2.0;
         while x < hi.x {
-            let p = Vec2::new(x, y);
+            let p = Vec2::new(snap(x), snap(y));
             if point_in_polygon(p, &belief.area) {
                 points.push(p);
             }

@@ -165,3 +165,21 @@ async fn an_unseen_goal_behind_a_closed_gap_is_reached_by_clearing_the_gap() {
     }
     assert!(ok >= 9, "{ok}/10 episodes reached the goal");
 }
+
+/// The offline proposer offers plans in the form the tree holds them (metric targets on the 5 cm grid):
+/// in a 100-box field, a look point 2 cm off the grid rounded into an obstacle's clearance, the evaluator
+/// rated the plan not executable, and the same plan was offered at every proposal until the episode gave
+/// up after 3 primitives (`l5-s2026-037`, seed 1).
+#[tokio::test]
+async fn proposals_are_offered_as_the_tree_holds_them() {
+    let (summary, executed) = run(&suite_scene("l5-s2026-037.toml"), 1).await;
+    assert!(
+        !summary.end_reason.contains("no executable plan"),
+        "{}: {executed:?}",
+        summary.end_reason
+    );
+    assert!(executed.len() > 3, "{executed:?}");
+    for (p, _) in &executed {
+        assert_eq!(*p, p.normalized(), "{p} is not on the target grid");
+    }
+}
