@@ -101,7 +101,8 @@ def bench(binary: Path, folder: Path, out: Path, runs: int) -> dict:
 
 
 def suite_bench(binary: Path, folder: Path, out: Path, suite: str, runs: int) -> dict:
-    """The full method on a generated suite with the policies in `folder`: goals reached by level."""
+    """The full method on a generated suite with the policies in `folder`: goals reached by level, over the
+    episodes of scenes with a proven optimum."""
     import tomllib
 
     if out.exists():
@@ -109,8 +110,10 @@ def suite_bench(binary: Path, folder: Path, out: Path, suite: str, runs: int) ->
     index_dir = ROOT / "assets" / "suites" / suite
     index = tomllib.loads((index_dir / "suite.toml").read_text())
     level_of: dict[str, int] = {}
+    # Solvable as the benchmark's table counts them: scenes with a proven optimum (an unproven scene may
+    # be infeasible).
     for scene in index["scenes"]:
-        if scene.get("reference") != "infeasible":
+        if scene.get("reference") == "optimum":
             name = tomllib.loads((index_dir / scene["file"]).read_text())["name"]
             level_of[name] = scene["level"]
     cmd = [str(binary), "bench", "--executor", "physics", "--suite", suite, "--methods", OURS, "--runs", str(runs), "--seed", "0", "--out", str(out), "-q", "--no-report"]
@@ -254,7 +257,7 @@ def main() -> int:
     if old.get("simulator_fingerprint") == current and not any(
         r == old for r in [sidecar(policies, s)["evaluation"].get("closed_loop") for s in SKILLS]
     ):
-        rows["committed before this run"] = readme_row("committed before this run", old, None, "baseline")
+        rows["previous policies, re-measured"] = readme_row("previous policies, re-measured", old, None, "baseline")
     update_readme(rows)
     return 0 if verdict.startswith("accepted") or args.accept == "never" else 3
 
