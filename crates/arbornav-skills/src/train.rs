@@ -547,18 +547,7 @@ fn push_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
 /// the episodes the robot starts on a lower step next to it (as when it climbs from a box onto the platform).
 fn climb_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<RobotState>) {
     let centre = Vec2::new(5.0, 5.0);
-    // Four in ten tops are small (0.6-0.8 m a side, shorter than the 0.70 m body is long), as the stair
-    // boxes of the scenarios are: climb policies trained mostly on larger tops ran on across a 0.6 m box
-    // (S3's green box) or fell climbing from one onto the next (S4's blue and yellow boxes).
-    let side = |rng: &mut ChaCha8Rng, small: bool| {
-        if small {
-            uniform(rng, 0.6, 0.8)
-        } else {
-            uniform(rng, 0.6, 2.0)
-        }
-    };
-    let small = rng.random::<f64>() < 0.4;
-    let size_xy = Vec2::new(side(rng, small), side(rng, small));
+    let size_xy = Vec2::new(uniform(rng, 0.6, 2.0), uniform(rng, 0.6, 2.0));
     let dir = (rng.random::<f64>() * 4.0).floor() * PI / 2.0 + uniform(rng, -0.15, 0.15);
     let u = polar(dir + PI); // from the object towards the robot
     let half_along = half_extent_along(size_xy.x, size_xy.y, u);
