@@ -232,7 +232,9 @@ def main() -> int:
         record["suite"] = suite_bench(binary, run, run / "closed-loop-suite", args.suite, args.suite_runs)
         print(f"closed_loop: suite {record['suite']}", flush=True)
     write_closed_loop(run, record)
+    recorded = [sidecar(policies, s)["evaluation"].get("closed_loop") for s in SKILLS]
     old = baseline(binary, policies, run, current, args.runs)
+    measured_baseline = old not in recorded
 
     worse = [s for s in SCENES if record["ours"][s] < old["ours"][s]]
     print(f"closed_loop: Ours, new  {record['ours']}  ({record['wall_s']} s)")
@@ -254,9 +256,7 @@ def main() -> int:
     if taken:
         label += f" (+ committed {', '.join(taken)})"
     rows = {label: readme_row(label, record, sidecars, verdict)}
-    if old.get("simulator_fingerprint") == current and not any(
-        r == old for r in [sidecar(policies, s)["evaluation"].get("closed_loop") for s in SKILLS]
-    ):
+    if measured_baseline:
         rows["previous policies, re-measured"] = readme_row("previous policies, re-measured", old, None, "baseline")
     update_readme(rows)
     return 0 if verdict.startswith("accepted") or args.accept == "never" else 3
