@@ -70,15 +70,21 @@ def complete_run(run: Path, policies: Path) -> list[str]:
     return taken
 
 
-def bench(binary: Path, folder: Path, out: Path, runs: int) -> dict:
-    """Runs the physics benchmark with the policies in `folder`; returns the closed-loop record."""
+def run_bench(binary: Path, folder: Path, out: Path, args: list[str]) -> tuple[datetime.datetime, float]:
+    """`arbornav bench --executor physics --seed 0 ARGS` with the policies in `folder`, into a fresh `out`;
+    returns when it started and its wall time in seconds."""
     if out.exists():
         shutil.rmtree(out)
-    cmd = [str(binary), "bench", "--executor", "physics", "--runs", str(runs), "--seed", "0", "--out", str(out), "-q", "--no-report"]
+    cmd = [str(binary), "bench", "--executor", "physics", "--seed", "0", *args, "--out", str(out), "-q", "--no-report"]
     env = dict(os.environ, ARBORNAV_POLICIES=str(folder.resolve()))
     started = datetime.datetime.now(datetime.timezone.utc)
     subprocess.run(cmd, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    wall = (datetime.datetime.now(datetime.timezone.utc) - started).total_seconds()
+    return started, (datetime.datetime.now(datetime.timezone.utc) - started).total_seconds()
+
+
+def bench(binary: Path, folder: Path, out: Path, runs: int) -> dict:
+    """Runs the physics benchmark with the policies in `folder`; returns the closed-loop record."""
+    started, wall = run_bench(binary, folder, out, ["--runs", str(runs)])
     table: dict[str, dict[str, int]] = {m: {s: 0 for s in SCENES} for m in METHODS}
     failures: list[dict] = []
     for line in (out / "episodes.jsonl").read_text().splitlines():
@@ -105,8 +111,6 @@ def suite_bench(binary: Path, folder: Path, out: Path, suite: str, runs: int) ->
     episodes of scenes with a proven optimum."""
     import tomllib
 
-    if out.exists():
-        shutil.rmtree(out)
     index_dir = ROOT / "assets" / "suites" / suite
     index = tomllib.loads((index_dir / "suite.toml").read_text())
     level_of: dict[str, int] = {}
@@ -116,11 +120,7 @@ def suite_bench(binary: Path, folder: Path, out: Path, suite: str, runs: int) ->
         if scene.get("reference") == "optimum":
             name = tomllib.loads((index_dir / scene["file"]).read_text())["name"]
             level_of[name] = scene["level"]
-    cmd = [str(binary), "bench", "--executor", "physics", "--suite", suite, "--methods", OURS, "--runs", str(runs), "--seed", "0", "--out", str(out), "-q", "--no-report"]
-    env = dict(os.environ, ARBORNAV_POLICIES=str(folder.resolve()))
-    started = datetime.datetime.now(datetime.timezone.utc)
-    subprocess.run(cmd, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    wall = (datetime.datetime.now(datetime.timezone.utc) - started).total_seconds()
+    _, wall = run_bench(binary, folder, out, ["--suite", suite, "--methods", OURS, "--runs", str(runs)])
     by_level: dict[int, list[int]] = {}
     for line in (out / "episodes.jsonl").read_text().splitlines():
         e = json.loads(line)

@@ -287,9 +287,10 @@ impl OfflineModel {
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
         let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
         // The tree holds each primitive in its normal form (metric targets on the 5 cm grid), and that is
-        // what the evaluator rates and the executor runs: a plan is offered only if that form still
-        // works on the belief (checked for the first few, those `pick` draws from; a look point 2 cm from an obstacle's clearance can round into it, and a
-        // plan the evaluator then rates not executable is offered again at every proposal).
+        // what the evaluator rates and the executor runs: a plan is offered only if that form still works
+        // on the belief (checked for the first few, those `pick` draws from). A look point 2 cm from an
+        // obstacle's clearance can round into it, and a plan the evaluator rates not executable would be
+        // offered again at every proposal.
         let plans: Vec<Plan> = self
             .plans(&belief, &f.scene, f.max_steps, &f.failed)
             .into_iter()

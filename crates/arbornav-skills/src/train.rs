@@ -9,7 +9,7 @@
 use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, gait_steps_up, max_episode_steps};
 use crate::{ACTION_SCALE, PHYSICS_HZ, Policy, SkillError};
 use arbornav_core::half_extent_along;
-use arbornav_core::{ObjectId, ObjectKind, RobotState, SkillKind, Vec2, Vec3};
+use arbornav_core::{ObjectId, ObjectKind, RobotSpec, RobotState, SkillKind, Vec2, Vec3};
 use arbornav_sim::{Locomotion, ObjectSpec, Scenario, StartPose, VelocityCommand, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -211,20 +211,11 @@ fn polar(angle: f64) -> Vec2 {
     Vec2::new(angle.cos(), angle.sin())
 }
 
-/// Half the width of the robot's body, metres (0.31 m wide).
-const ROBOT_HALF_WIDTH_M: f64 = 0.155;
-
 fn wall(id: &str, centre: Vec2, size: Vec3) -> ObjectSpec {
     ObjectSpec {
-        id: ObjectId::from(id),
         kind: ObjectKind::Wall,
         colour: "grey".to_string(),
-        size_m: size,
-        position_m: centre,
-        mass_kg: 1.0,
-        friction: 0.6,
-        movable: false,
-        height_bias_per_m: 0.0,
+        ..boxed(id, centre, size, false, 1.0, 0.6)
     }
 }
 
@@ -426,10 +417,11 @@ fn walk_scene(s: &mut Scenario, rng: &mut ChaCha8Rng) -> (SkillGoal, Option<Robo
         } else {
             &[1.0]
         };
+        let half_width = RobotSpec::default().width_m / 2.0;
         let mut free = [0.45_f64, 0.45]; // body-side clearance to the right (-n) and left (+n)
         for (k, side) in sides.iter().enumerate() {
-            let gap = ROBOT_HALF_WIDTH_M + uniform(rng, 0.08, 0.45);
-            free[usize::from(*side > 0.0)] = gap - ROBOT_HALF_WIDTH_M;
+            let gap = half_width + uniform(rng, 0.08, 0.45);
+            free[usize::from(*side > 0.0)] = gap - half_width;
             let centre = target + n * (side * (gap + 0.1)) - u * (length / 2.0 - 0.3);
             let along_x = u.x.abs() > 0.5;
             let size = if along_x {
