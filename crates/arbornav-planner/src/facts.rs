@@ -210,6 +210,29 @@ pub struct SceneFacts {
         serialize_with = "compact_polygon"
     )]
     pub unseen_m: Vec<[f64; 2]>,
+    /// Prompts v4: walks that would end facing unseen cells, best first ([`SceneFacts::new_v4`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub looks: Vec<LookFact>,
+}
+
+/// Prompts v4: a walk that would end facing cells of `unseen_m`, as the offline backend rates its own looks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LookFact {
+    /// The point target of the walk, metres.
+    pub walk_to: [f64; 2],
+    /// The heading the walk would end in (along its last leg), degrees.
+    pub facing_deg: f64,
+    /// How many cells of `unseen_m` would come into view.
+    pub reveals: usize,
+    /// How many of those lie near the goal (omitted when none).
+    #[serde(default, skip_serializing_if = "is_none_usize")]
+    pub near_goal: usize,
+    /// The walk's estimated time, seconds.
+    pub s: f64,
+}
+
+fn is_none_usize(n: &usize) -> bool {
+    *n == 0
 }
 
 fn yes() -> bool {
@@ -280,6 +303,7 @@ impl SceneFacts {
             goal_seen: true,
             gaps: Vec::new(),
             unseen_m: Vec::new(),
+            looks: Vec::new(),
         }
     }
 
@@ -303,7 +327,36 @@ impl SceneFacts {
         poses: &[(Vec3, f64)],
     ) -> Self {
         let (mut facts, belief) = Self::with_geometry(task, obs, learned);
-        facts.unseen_m = unseen_cells(&task.area, poses, &belief, &task.robot);
+        facts.unseen_m = unseen_cells(&task.area, poses, &belief, &task.robot, CellRule::Centre);
+        facts
+    }
+
+    /// The facts of prompts version 4: [`SceneFacts::new_v3`] plus `looks`, at most [`MAX_LOOKS`] walks that
+    /// would end facing cells of `unseen_m`, best first, rated as the offline backend rates its own looks
+    /// (`looks.rs`) on the belief these facts describe.
+    pub fn new_v4(
+        task: &TaskSpec,
+        obs: &Observation,
+        learned: &BTreeMap<ObjectId, Movability>,
+        poses: &[(Vec3, f64)],
+    ) -> Self {
+        let (mut facts, belief) = Self::with_geometry(task, obs, learned);
+        facts.unseen_m = unseen_cells(&task.area, poses, &belief, &task.robot, CellRule::Whole);
+        let unseen: Vec<Vec2> = facts
+            .unseen_m
+            .iter()
+            .map(|c| Vec2::new(c[0], c[1]))
+            .collect();
+        facts.looks = crate::looks::ranked_looks(&belief, &facts.goal, &unseen, MAX_LOOKS)
+            .into_iter()
+            .map(|l| LookFact {
+                walk_to: [cm(l.to.x), cm(l.to.y)],
+                facing_deg: cm(l.end.yaw_rad.to_degrees()).round(),
+                reveals: l.cells,
+                near_goal: l.near_goal,
+                s: (l.duration_s * 10.0).round() / 10.0,
+            })
+            .collect();
         facts
     }
 
@@ -477,6 +530,9 @@ impl SceneFacts {
 
 /// Side of the cells of [`unseen_cells`], metres.
 pub const UNSEEN_CELL_M: f64 = 1.0;
+/// Most looks listed in the facts of prompts v4.
+pub const MAX_LOOKS: usize = 4;
+
 /// Height above the ground of the lowest thing worth seeing (a low box's top), metres: a cell counts as
 /// seen when a line from the robot's eye to this height over the cell's centre passes over everything in
 /// between.
@@ -492,6 +548,7 @@ pub fn unseen_cells(
     poses: &[(Vec3, f64)],
     belief: &SceneModel,
     spec: &RobotSpec,
+    rule: CellRule,
 ) -> Vec<[f64; 2]> {
     let (mut x0, mut y0, mut x1, mut y1) = (
         f64::INFINITY,
@@ -520,15 +577,64 @@ pub fn unseen_cells(
             {
                 continue;
             }
-            let seen = poses
-                .iter()
-                .any(|pose| covers(*pose, c, belief, spec, half_fov));
+            let seen = rule.points(c, area, belief).all(|p| {
+                poses
+                    .iter()
+                    .any(|pose| covers(*pose, p, belief, spec, half_fov))
+            });
             if !seen {
                 out.push([cm(c.x), cm(c.y)]);
             }
         }
     }
     out
+}
+
+/// How much of a cell of [`unseen_cells`] observations must cover for it to count as seen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CellRule {
+    /// Its centre (prompts v3).
+    Centre,
+    /// Its centre and the four points [`CELL_SAMPLE_OFFSET`] of a side from it along both axes (prompts
+    /// v4), each by some pose; points inside a known footprint or outside the area need no covering. With
+    /// the centre alone, a 0.6 m box standing off a cell's centre, at the edge of the field of view, stayed
+    /// unseen in a cell counted seen, and no look went back to it (S3, with a capable model).
+    Whole,
+}
+
+/// How far from a cell's centre, in each axis and as a share of its side, [`CellRule::Whole`] samples it.
+pub const CELL_SAMPLE_OFFSET: f64 = 0.3;
+
+impl CellRule {
+    /// The points of the cell centred at `c` that must be covered.
+    pub(crate) fn points<'a>(
+        self,
+        c: Vec2,
+        area: &'a [Vec2],
+        belief: &'a SceneModel,
+    ) -> impl Iterator<Item = Vec2> + 'a {
+        let d = CELL_SAMPLE_OFFSET * UNSEEN_CELL_M;
+        let offsets: &[(f64, f64)] = match self {
+            CellRule::Centre => &[(0.0, 0.0)],
+            CellRule::Whole => &[
+                (0.0, 0.0),
+                (-1.0, -1.0),
+                (1.0, -1.0),
+                (-1.0, 1.0),
+                (1.0, 1.0),
+            ],
+        };
+        offsets
+            .iter()
+            .map(move |(i, j)| Vec2::new(c.x + i * d, c.y + j * d))
+            .enumerate()
+            .filter(move |(k, p)| {
+                *k == 0
+                    || (arbornav_core::point_in_polygon(*p, area)
+                        && !belief.objects.iter().any(|o| o.footprint.contains(*p)))
+            })
+            .map(|(_, p)| p)
+    }
 }
 
 /// Whether a pose (footprint centre with level, heading) covers the point `c`: within the sensing range and
@@ -769,7 +875,8 @@ mod tests {
             },
             vec![wall],
         );
-        let unseen = |poses: &[(Vec3, f64)]| unseen_cells(&area, poses, &belief, &spec);
+        let unseen =
+            |poses: &[(Vec3, f64)]| unseen_cells(&area, poses, &belief, &spec, CellRule::Centre);
         let here = [(Vec3::new(1.0, 2.0, 0.0), 0.0)];
         let cells = unseen(&here);
         assert!(!cells.contains(&[2.5, 2.5]), "in front, in view: {cells:?}");
@@ -798,5 +905,80 @@ mod tests {
         assert_eq!(cm(-0.001), 0.0);
         assert!(cm(-0.001).is_sign_positive());
         assert_eq!(cm(0.1 + 0.2), 0.3);
+    }
+
+    /// A corridor's exit, after the box that closed it was pushed out north-east: the robot faces north,
+    /// and the cell north-east of it has its centre in view and its east part (where a box beside the
+    /// platform's north side stands) out of the field of view. Counted by its centre (prompts v3) the cell is
+    /// seen and no walk goes back to it (S3 with a capable model: no looks at the exit, the episode
+    /// explored elsewhere until its steps ran out); counted whole (v4) it is unseen, and the looks, which
+    /// may end in unseen cells, offer walks that face it.
+    #[test]
+    fn at_a_corridor_exit_the_looks_face_what_the_centre_rule_called_seen() {
+        use arbornav_core::{ModelObject, RobotState};
+        let area = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 0.0),
+            Vec2::new(10.0, 6.0),
+            Vec2::new(0.0, 6.0),
+        ];
+        let spec = RobotSpec {
+            sensing_range_m: 8.0,
+            ..RobotSpec::default()
+        };
+        let wall = |id: &str, y: f64| {
+            ModelObject::new_wall(id, Rect::from_center(Vec2::new(2.0, y), 4.0, 0.6), 1.0)
+        };
+        let objects = vec![
+            wall("passage_north", 3.9),
+            wall("passage_south", 2.1),
+            ModelObject::new_box(
+                "orange_box",
+                Vec2::new(5.3, 3.67),
+                Vec3::new(0.61, 0.59, 0.3),
+                true,
+            ),
+            ModelObject::new_box(
+                "purple_box",
+                Vec2::new(4.26, 2.69),
+                Vec3::new(0.57, 0.63, 0.3),
+                true,
+            ),
+            ModelObject::new_platform(
+                "platform",
+                Vec2::new(7.52, 2.56),
+                Vec3::new(1.97, 1.96, 0.36),
+            ),
+        ];
+        let bounds = Rect {
+            min: Vec2::new(0.0, 0.0),
+            max: Vec2::new(10.0, 6.0),
+        };
+        let robot = RobotState {
+            position_m: Vec3::new(5.3, 3.1, 0.0),
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            standing_on: None,
+        };
+        let belief = SceneModel::new(area.clone(), bounds, spec.clone(), robot, objects);
+        let poses = [
+            (Vec3::new(0.6, 3.0, 0.0), 0.0),
+            (Vec3::new(5.3, 3.1, 0.0), std::f64::consts::FRAC_PI_2),
+        ];
+        let centre = unseen_cells(&area, &poses, &belief, &spec, CellRule::Centre);
+        let whole = unseen_cells(&area, &poses, &belief, &spec, CellRule::Whole);
+        assert!(!centre.contains(&[7.5, 4.5]), "{centre:?}");
+        assert!(whole.contains(&[7.5, 4.5]), "{whole:?}");
+        assert!(
+            centre.iter().all(|c| whole.contains(c)),
+            "whole counts no more as seen"
+        );
+        let unseen: Vec<Vec2> = whole.iter().map(|c| Vec2::new(c[0], c[1])).collect();
+        let looks =
+            crate::looks::ranked_looks(&belief, &ObjectId::from("platform"), &unseen, MAX_LOOKS);
+        assert!(!looks.is_empty(), "no looks at the exit");
+        assert!(
+            looks.iter().any(|l| l.near_goal > 0),
+            "a look reveals the platform's surroundings: {looks:?}"
+        );
     }
 }

@@ -39,6 +39,7 @@
 mod error;
 mod events;
 mod facts;
+mod looks;
 mod offline;
 mod planner;
 mod roles;
@@ -47,8 +48,8 @@ mod tree;
 pub use error::{PlannerError, Spent};
 pub use events::*;
 pub use facts::{
-    AdvisorFacts, ArboristFacts, DerivedFacts, EvaluatorFacts, FailedFact, GapFact, LastStep,
-    NodeFact, ObjectFacts, ProposerFacts, RobotFacts, SceneFacts,
+    AdvisorFacts, ArboristFacts, CellRule, DerivedFacts, EvaluatorFacts, FailedFact, GapFact,
+    LastStep, LookFact, NodeFact, ObjectFacts, ProposerFacts, RobotFacts, SceneFacts,
 };
 pub use offline::{OFFLINE_MODEL_ID, OfflineModel};
 pub use planner::{Planner, PlannerBuilder, PlannerConfig, ProposalMode};

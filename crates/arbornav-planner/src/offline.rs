@@ -24,13 +24,17 @@
 //! candidate primitives of [`shortest_plans`]. It exists so that the whole system runs offline and
 //! deterministically, and as a strong, cheap baseline for the planner's machinery.
 
+use crate::facts::CellRule;
 use crate::facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts,
+};
+use crate::looks::{
+    LOOK_MIN_CELLS, LOOK_OVERHEAD_S, Stand, grid_points, look_walks, revealed, weighted,
 };
 use crate::roles::LlmRole;
 use arbornav_core::{
     FailureReason, ObjectId, Plan, Primitive, SceneModel, SearchLimits, Side, SkillKind, Target,
-    Vec2, candidate_primitives, point_in_polygon, shortest_plans,
+    Vec2, candidate_primitives, shortest_plans,
 };
 use arbornav_llm::{
     BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage,
@@ -137,11 +141,21 @@ impl OfflineModel {
             .and_then(|s| s.pointer("/properties/nodes/items/properties/r/maximum"))
             .and_then(Value::as_f64)
             .is_some_and(|m| m <= 0.0);
+        // How the facts' unseen cells were computed: prompts v4 count a cell seen when all of it was
+        // covered, earlier prompts when its centre was; what a look reveals is counted by the same rule.
+        let rule = match request.prompt_version.as_deref() {
+            Some("v1" | "v2" | "v3") | None => CellRule::Centre,
+            Some(_) => CellRule::Whole,
+        };
         let mut answer = match role {
-            LlmRole::Proposer => self.propose(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
+            LlmRole::Proposer => {
+                self.propose(&serde_json::from_str(facts).map_err(bad)?, &mut rng, rule)
+            }
             LlmRole::Evaluator => evaluate(&serde_json::from_str(facts).map_err(bad)?, costs),
-            LlmRole::Advisor => self.advise(&serde_json::from_str(facts).map_err(bad)?),
-            LlmRole::Arborist => self.edit(&serde_json::from_str(facts).map_err(bad)?, &mut rng),
+            LlmRole::Advisor => self.advise(&serde_json::from_str(facts).map_err(bad)?, rule),
+            LlmRole::Arborist => {
+                self.edit(&serde_json::from_str(facts).map_err(bad)?, &mut rng, rule)
+            }
         };
         let wants_reasoning = schema
             .and_then(|s| s.get("required"))
@@ -241,6 +255,7 @@ impl OfflineModel {
         scene: &SceneFacts,
         max_steps: u32,
         failed: &[FailedFact],
+        rule: CellRule,
     ) -> Vec<Plan> {
         let goal = &scene.goal;
         let allowed =
@@ -281,10 +296,10 @@ impl OfflineModel {
             .map(|c| Vec2::new(c[0], c[1]))
             .collect();
         let fits = |p: &Plan| allowed(p) && p.len() <= max_steps as usize;
-        explore(belief, goal, &uncertain, &unseen, &fits)
+        explore(belief, goal, &uncertain, &unseen, &fits, rule)
     }
 
-    fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng) -> Value {
+    fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng, rule: CellRule) -> Value {
         let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
         // The tree holds each primitive in its normal form (metric targets on the 5 cm grid), and that is
         // what the evaluator rates and the executor runs: a plan is offered only if that form still works
@@ -292,7 +307,7 @@ impl OfflineModel {
         // obstacle's clearance can round into it, and a plan the evaluator rates not executable would be
         // offered again at every proposal.
         let plans: Vec<Plan> = self
-            .plans(&belief, &f.scene, f.max_steps, &f.failed)
+            .plans(&belief, &f.scene, f.max_steps, &f.failed, rule)
             .into_iter()
             .take(4 * f.k.max(1) as usize)
             .filter_map(|p| {
@@ -310,7 +325,7 @@ impl OfflineModel {
         json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
     }
 
-    fn advise(&self, f: &AdvisorFacts) -> Value {
+    fn advise(&self, f: &AdvisorFacts, rule: CellRule) -> Value {
         let answer = |cognition: &str, replan: bool, suggestion: String| json!({"cognition": cognition, "replan": replan, "suggestion": suggestion});
         if let Some(why) = f.last.failed {
             let suggestion = match (&f.last.p, why) {
@@ -330,7 +345,7 @@ impl OfflineModel {
         if !f.new_objects.is_empty() {
             let names = join_ids(&f.new_objects);
             let best = self
-                .plans(&belief, &f.scene, f.steps_left, &[])
+                .plans(&belief, &f.scene, f.steps_left, &[], rule)
                 .into_iter()
                 .next();
             let uses_new = |p: &Plan| {
@@ -393,7 +408,7 @@ impl OfflineModel {
         answer("none", false, "continue".into())
     }
 
-    fn edit(&self, f: &ArboristFacts, rng: &mut ChaCha8Rng) -> Value {
+    fn edit(&self, f: &ArboristFacts, rng: &mut ChaCha8Rng, rule: CellRule) -> Value {
         let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
         // Belief state after each node (ids grow with depth, so parents come first); None = infeasible.
         let mut states: BTreeMap<u32, Option<SceneModel>> = BTreeMap::new();
@@ -446,7 +461,7 @@ impl OfflineModel {
             .map(|(_, p)| p.join(" ; "))
             .collect();
         let plans: Vec<Plan> = self
-            .plans(&belief, &f.scene, f.max_steps, &f.failed)
+            .plans(&belief, &f.scene, f.max_steps, &f.failed, rule)
             .into_iter()
             .filter(|p| !existing.contains(&p.key()))
             .collect();
@@ -542,17 +557,8 @@ fn pick<'a>(plans: &'a [Plan], k: usize, rng: &mut ChaCha8Rng) -> Vec<&'a Plan> 
     out
 }
 
-/// Fewest unseen cells an exploring plan must bring into view for what it would reveal to decide.
-const LOOK_MIN_CELLS: usize = 3;
-/// Most look walks checked on the belief per proposal (each check is a path search).
-const LOOK_CHECKS: usize = 8;
-/// Most candidate points scored for a look (the grid is coarsened to stay under it).
-const LOOK_POINTS: f64 = 400.0;
 /// The share of the best look's rate (cells per second) that another look must reach to be offered too.
 const LOOK_RATE_BAND: f64 = 0.8;
-/// Seconds added to a plan's duration when rating what it reveals per second (so that a look of a few
-/// cells right here does not outrank a wide one a little farther).
-const LOOK_OVERHEAD_S: f64 = 5.0;
 
 /// Plans that do not reach the goal but move the robot to see more.
 ///
@@ -567,6 +573,7 @@ fn explore(
     uncertain: &[ObjectId],
     unseen: &[Vec2],
     allowed: &dyn Fn(&Plan) -> bool,
+    rule: CellRule,
 ) -> Vec<Plan> {
     let closer: Vec<Plan> = look_closer(belief, goal, uncertain)
         .into_iter()
@@ -586,7 +593,7 @@ fn explore(
     let mut rated: Vec<(usize, Plan)> = around
         .into_iter()
         .map(|p| {
-            let gain = end_state(belief, &p).map_or(0, |m| revealed(&m, unseen));
+            let gain = end_state(belief, &p).map_or(0, |m| revealed(&m, unseen, rule));
             (gain, p)
         })
         .collect();
@@ -604,8 +611,9 @@ fn explore(
             .collect();
     }
     rated.extend(
-        look_walks(belief, unseen)
+        look_walks(belief, unseen, Stand::SeenFirst, rule)
             .into_iter()
+            .map(|(gain, p, _)| (gain, p))
             .filter(|(_, p)| allowed(p)),
     );
     if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
@@ -641,124 +649,6 @@ fn end_state(belief: &SceneModel, plan: &Plan) -> Option<SceneModel> {
         m.apply(p).ok()?;
     }
     Some(m)
-}
-
-/// How far the heading a walk really ends in may differ from the one the belief predicts, radians: the
-/// real path goes around what the belief does not know, and the estimates move the waypoints.
-const LOOK_YAW_SLACK_RAD: f64 = 0.35;
-
-/// How many of the `unseen` cells the robot of `m` covers from where it stands, facing where it faces, or
-/// [`LOOK_YAW_SLACK_RAD`] to either side, whichever covers fewest: a look counts for what it reveals even if
-/// the walk ends turned a little (a prediction that holds only for the exact heading makes the robot walk
-/// back and forth between two places that each promise what they never show).
-fn revealed(m: &SceneModel, unseen: &[(Vec2, usize)]) -> usize {
-    revealed_at(m, unseen, &m.robot)
-}
-
-/// [`revealed`] for the robot state `robot` among the objects of `m`.
-fn revealed_at(
-    m: &SceneModel,
-    unseen: &[(Vec2, usize)],
-    robot: &arbornav_core::RobotState,
-) -> usize {
-    [-LOOK_YAW_SLACK_RAD, 0.0, LOOK_YAW_SLACK_RAD]
-        .iter()
-        .map(|d| seen_from(m, unseen, (robot.position_m, robot.yaw_rad + d)))
-        .min()
-        .unwrap_or(0)
-}
-
-/// The weights of the `unseen` cells a robot at `pose` would cover.
-fn seen_from(m: &SceneModel, unseen: &[(Vec2, usize)], pose: (arbornav_core::Vec3, f64)) -> usize {
-    let half_fov = m.robot_spec.fov_deg.to_radians() / 2.0;
-    unseen
-        .iter()
-        .filter(|(c, _)| crate::facts::covers(pose, *c, m, &m.robot_spec, half_fov))
-        .map(|(_, w)| w)
-        .sum()
-}
-
-/// How far from the goal's footprint an unseen cell counts as the goal's surroundings, metres.
-const GOAL_SURROUNDINGS_M: f64 = 2.0;
-/// The weight of an unseen cell in the goal's surroundings (others weigh 1): a box standing by the goal is
-/// the cheapest stair, and what hides behind the goal is hidden from most places.
-const GOAL_SURROUNDINGS_WEIGHT: usize = 3;
-
-/// The unseen cells with their weights.
-fn weighted(belief: &SceneModel, goal: &ObjectId, unseen: &[Vec2]) -> Vec<(Vec2, usize)> {
-    let goal = belief.object(goal);
-    unseen
-        .iter()
-        .map(|c| {
-            let near =
-                goal.is_some_and(|g| g.footprint.distance_to_point(*c) <= GOAL_SURROUNDINGS_M);
-            (*c, if near { GOAL_SURROUNDINGS_WEIGHT } else { 1 })
-        })
-        .collect()
-}
-
-/// Walks that end facing unseen cells: points of a grid over the area, rated first by the cells a robot
-/// there would cover facing the way it walked (a straight line from here), then the best
-/// [`LOOK_CHECKS`] checked on the belief and rated by the pose the walk really ends in (a path ends facing
-/// along its last leg). Each with the number of cells it reveals, at least [`LOOK_MIN_CELLS`].
-fn look_walks(belief: &SceneModel, unseen: &[(Vec2, usize)]) -> Vec<(usize, Plan)> {
-    let here = belief.robot.position_m;
-    let (lo, hi) = (belief.bounds.min, belief.bounds.max);
-    let step = (((hi.x - lo.x) * (hi.y - lo.y)).max(0.0) / LOOK_POINTS)
-        .sqrt()
-        .max(1.0);
-    let speed = belief.robot_spec.walk_speed_m_s.max(0.1);
-    // Where to stand, it knows best where it has looked: a point in an unseen cell may be inside what has
-    // not been seen yet (a walk there fails as blocked). Points in unseen cells only when no seen one is
-    // left.
-    let in_unseen = |p: Vec2| {
-        unseen
-            .iter()
-            .any(|(c, _)| (p.x - c.x).abs() <= 0.5 && (p.y - c.y).abs() <= 0.5)
-    };
-    let mut points: Vec<Vec2> = grid_points(belief, step)
-        .into_iter()
-        .filter(|p| {
-            p.distance(here.xy()) > 1.0 && !belief.objects.iter().any(|o| o.footprint.contains(*p))
-        })
-        .collect();
-    if points.iter().any(|p| !in_unseen(*p)) {
-        points.retain(|p| !in_unseen(*p));
-    }
-    let mut candidates: Vec<(f64, Vec2)> = points
-        .into_iter()
-        .filter_map(|p| {
-            let d = p - here.xy();
-            let pose = (arbornav_core::Vec3::new(p.x, p.y, here.z), d.y.atan2(d.x));
-            let gain = seen_from(belief, unseen, pose);
-            (gain >= LOOK_MIN_CELLS)
-                .then(|| (gain as f64 / (d.length() / speed + LOOK_OVERHEAD_S), p))
-        })
-        .collect();
-    candidates.sort_by(|a, b| {
-        b.0.total_cmp(&a.0)
-            .then(a.1.x.total_cmp(&b.1.x))
-            .then(a.1.y.total_cmp(&b.1.y))
-    });
-    candidates
-        .into_iter()
-        .take(LOOK_CHECKS)
-        .filter_map(|(_, p)| {
-            let walk = Primitive::walk_to(Target::point(p.x, p.y));
-            // A walk moves no object: the objects of the belief hide what they hide from its end too.
-            let e = belief.check(&walk).ok()?;
-            let gain = revealed_at(belief, unseen, &e.robot);
-            (gain >= LOOK_MIN_CELLS).then(|| {
-                (
-                    gain,
-                    Plan {
-                        primitives: vec![walk],
-                        cost_s: e.duration_s,
-                    },
-                )
-            })
-        })
-        .collect()
 }
 
 /// Beside the goal and still no plan: walks to look closer at the first uncertain box that has a reachable
@@ -944,27 +834,6 @@ fn walk_towards(
         plan.cost_s = belief.check(&plan.primitives[0]).ok()?.duration_s;
         Some(plan)
     })
-}
-
-/// Points of a grid of `step_m` inside the area, row by row, each on the 5 cm grid of targets (the
-/// form the tree holds and the evaluator checks: see `propose`).
-fn grid_points(belief: &SceneModel, step_m: f64) -> Vec<Vec2> {
-    let (lo, hi) = (belief.bounds.min, belief.bounds.max);
-    let snap = |v: f64| (v / arbornav_core::TARGET_GRID_M).round() * arbornav_core::TARGET_GRID_M;
-    let mut points = Vec::new();
-    let mut y = lo.y + step_m / 2.0;
-    while y < hi.y {
-        let mut x = lo.x + step_m / 2.0;
-        while x < hi.x {
-            let p = Vec2::new(snap(x), snap(y));
-            if point_in_polygon(p, &belief.area) {
-                points.push(p);
-            }
-            x += step_m;
-        }
-        y += step_m;
-    }
-    points
 }
 
 /// What the offline backend says it did, for the reasoning field: how it reached the answer, not a

@@ -500,7 +500,7 @@ struct Episode<'p, 's> {
     /// Why the latest proposal's answers were refused (prompts v2 shows them to the next proposal).
     proposal_rejected: Vec<String>,
     /// Every pose an observation was made from (footprint centre with level, heading): what the robot
-    /// has looked at (prompts v3).
+    /// has looked at (prompts v3 and v4).
     poses: Vec<(arbornav_core::Vec3, f64)>,
 }
 
@@ -557,7 +557,7 @@ impl Episode<'_, '_> {
         self.obs = Some(obs);
     }
 
-    fn scene(&self) -> SceneFacts {
+    fn scene(&self, role: LlmRole) -> SceneFacts {
         let empty;
         let obs = match &self.obs {
             Some(obs) => obs,
@@ -569,7 +569,13 @@ impl Episode<'_, '_> {
         match self.cfg().prompts {
             PromptVersion::V1 => SceneFacts::new(&self.task, obs, &self.learned),
             PromptVersion::V2 => SceneFacts::new_v2(&self.task, obs, &self.learned),
-            PromptVersion::V3 => SceneFacts::new_v3(&self.task, obs, &self.learned, &self.poses),
+            // The looks go to the roles that write plans.
+            PromptVersion::V4 if matches!(role, LlmRole::Proposer | LlmRole::Arborist) => {
+                SceneFacts::new_v4(&self.task, obs, &self.learned, &self.poses)
+            }
+            PromptVersion::V3 | PromptVersion::V4 => {
+                SceneFacts::new_v3(&self.task, obs, &self.learned, &self.poses)
+            }
         }
     }
 
@@ -1103,7 +1109,7 @@ impl Episode<'_, '_> {
     }
 
     async fn propose(&mut self, k: u32, suggestion: Option<String>) -> Vec<Vec<Primitive>> {
-        let scene = self.scene();
+        let scene = self.scene(LlmRole::Proposer);
         let max_steps = self.steps_left();
         let schema = self.schema(LlmRole::Proposer);
         let rejected = if self.v2() {
@@ -1214,7 +1220,7 @@ impl Episode<'_, '_> {
             }
         }
         let nodes: Vec<NodeFact> = shown.iter().filter_map(|id| self.node_fact(*id)).collect();
-        let scene = self.scene();
+        let scene = self.scene(LlmRole::Evaluator);
         let schema = self.schema(LlmRole::Evaluator);
         let text = to_json(&EvaluatorFacts {
             scene,
@@ -1303,7 +1309,7 @@ impl Episode<'_, '_> {
                 .iter()
                 .filter_map(|id| self.tree.node(*id)?.primitive.clone())
                 .collect();
-            let scene = self.scene();
+            let scene = self.scene(LlmRole::Advisor);
             let schema = self.schema(LlmRole::Advisor);
             let alternatives = if self.v2() {
                 self.alternatives()
@@ -1378,7 +1384,7 @@ impl Episode<'_, '_> {
         let Some(last) = self.last.clone() else {
             return Ok(());
         };
-        let scene = self.scene();
+        let scene = self.scene(LlmRole::Arborist);
         let current = self.tree.current();
         let nodes: Vec<NodeFact> = self
             .tree

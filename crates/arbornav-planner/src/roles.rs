@@ -32,10 +32,20 @@ pub enum PromptVersion {
     /// (`unseen_m`), and the movability values as the facts write them.
     #[default]
     V3,
+    /// Prompts v4 (`--prompts v4`, measured with a capable model; not yet the default because the offline
+    /// backend explores worse with v4's stricter unseen cells in physics): v3 plus `looks`, the walks that would end facing unseen cells and how
+    /// many each would reveal (computed as the offline backend rates its own looks), which L a push takes,
+    /// and how far heights seen from far can be off.
+    V4,
 }
 
 impl PromptVersion {
-    pub const ALL: [PromptVersion; 3] = [PromptVersion::V1, PromptVersion::V2, PromptVersion::V3];
+    pub const ALL: [PromptVersion; 4] = [
+        PromptVersion::V1,
+        PromptVersion::V2,
+        PromptVersion::V3,
+        PromptVersion::V4,
+    ];
 
     /// The version's name: `v1`, `v2`.
     pub fn as_str(self) -> &'static str {
@@ -43,6 +53,7 @@ impl PromptVersion {
             PromptVersion::V1 => "v1",
             PromptVersion::V2 => "v2",
             PromptVersion::V3 => "v3",
+            PromptVersion::V4 => "v4",
         }
     }
 }
@@ -59,7 +70,7 @@ impl std::str::FromStr for PromptVersion {
         PromptVersion::ALL
             .into_iter()
             .find(|v| v.as_str() == s)
-            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1, v2 or v3)"))
+            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1, v2, v3 or v4)"))
     }
 }
 
@@ -117,6 +128,7 @@ impl LlmRole {
             PromptVersion::V1 => self.system_prompt(),
             PromptVersion::V2 => V2_PROMPTS.of(self, costs),
             PromptVersion::V3 => V3_PROMPTS.of(self, costs),
+            PromptVersion::V4 => V4_PROMPTS.of(self, costs),
         }
     }
 }
@@ -169,9 +181,11 @@ marked here."
 /// What every v2 and v3 prompt says about the world, the facts and the skills. The numbers are the
 /// executor's own constants (arbornav-core's feasibility rules), so the prompt cannot drift from what is
 /// checked. v3 differs in two sentences: the movability values as the facts write them, and the unseen
-/// cells.
+/// cells; v4 explains the looks (which only the roles that write plans get), says which L a push takes, how a
+/// walk's path runs, and how far heights seen from far can be off.
 fn v2_frame(version: PromptVersion) -> String {
     let v3 = version >= PromptVersion::V3;
+    let v4 = version >= PromptVersion::V4;
     let movable_rule = if v3 {
         "a box becomes immovable after a push that did not move it, movable after one that did; walk_sides is \
 left out when no side can be reached now."
@@ -185,6 +199,24 @@ between; cells inside known objects are left out): what has not been found may b
     } else {
         ""
     };
+    let looks = if v4 {
+        format!(
+            " looks (in the facts of the roles that write plans) lists the walks (computed on the estimates) that would end facing unseen cells, best first: \
+walk_to is the point target of the walk, facing_deg the heading it would end in, reveals how many cells of \
+unseen_m would come into view (counted so that they still would if it ended {slack} degrees turned either way), \
+near_goal how many of those lie within {near} m of the goal's footprint, s the walk's seconds; ranked by cells \
+per second of walking plus {over} s, those near the goal counted {w} times. To explore, a look is one walk_to; it \
+is absent while the robot stands on an object or no walk would reveal {min} cells (one near the goal counts \
+as {w}).",
+            min = crate::looks::LOOK_MIN_CELLS,
+            slack = crate::looks::LOOK_YAW_SLACK_RAD.to_degrees().round(),
+            near = crate::looks::GOAL_SURROUNDINGS_M,
+            over = crate::looks::LOOK_OVERHEAD_S,
+            w = crate::looks::GOAL_SURROUNDINGS_WEIGHT,
+        )
+    } else {
+        String::new()
+    };
     use arbornav_core::{BESIDE_MARGIN_M, PUSH_ATTEMPT_S, PUSH_GAP_M};
     format!(
         "\n\nWORLD. x east, y north, z up, metres; headings in degrees counter-clockwise from east. area_m is \
@@ -195,22 +227,19 @@ this box's top), walk_sides (sides the robot can walk to now without pushing any
 narrower than 1.2 m between facing footprints; the robot walks through gaps of at least robot.passes_gap_m. \
 robot.climbable_now lists what it could climb from where it stands. Everything is an estimate: sigma_xy_m \
 (position) and sigma_m (each size and the height) are one standard deviation, and estimates made from far away can \
-be off by more, heights especially (an object seen from far can look several centimetres higher or lower than it \
-is); they improve as the robot comes closer (revised objects). Keep a margin of about 2 sigma from a limit, or see \
+be off by more, heights especially ({far}); they improve as the robot comes closer (revised objects). Keep a margin of about 2 sigma from a limit, or see \
 a box from nearby before a climb that depends on its height. Estimated footprints may seem to touch or overlap by a \
 few centimetres: that is noise. movable: unknown = never tried; {movable_rule} The robot sees \
 objects within robot.sensing_range_m and robot.fov_deg around its heading, when each primitive ends (walls and \
 objects about as tall as the robot, robot.size_m[2], hide what is behind them); an object not listed has not been seen, and no step may name it \
 (goal_seen false: the goal itself has not been seen yet). An unseen object in the way of a push stops it: the step \
-fails and the object is then listed. To look at a part of the area, end a walk_to facing it.{unseen} Numbers in the instruction are \
+fails and the object is then listed. To look at a part of the area, end a walk_to facing it.{unseen}{looks} Numbers in the instruction are \
 nominal; the facts are what the robot measured.\n\nSKILLS (the robot carries these out in the real world, not on \
 the estimates: a step that looks possible on the estimates can still fail).\n- walk_to target: walks a collision-free path on the robot's level, keeping its centre \
-robot.passes_gap_m/2 from every footprint, and ends facing along the last leg of its path (a straight line from \
-where it starts when nothing is in the way). On top of an object it can only walk within that top (climbing down \
+robot.passes_gap_m/2 from every footprint, and ends facing along the last leg of its path ({path}). On top of an object it can only walk within that top (climbing down \
 is not a skill).\n- push_to object target: a movable box on the robot's level; the robot must be on the ground. The \
 robot walks by itself to the box's side opposite the push direction (that spot must be reachable; no walk_to is \
-needed first), then pushes the box straight to the target or, if that is blocked, L-shaped (along x then y, or y \
-then x); the box's swept footprint, the robot's path behind it and the final spot must be free and inside area_m. \
+needed first), then pushes the box {route}; the box's swept footprint, the robot's path behind it and the final spot must be free and inside area_m. \
 The robot ends behind the box, its centre robot.passes_gap_m/2 + {margin} m from the face it pushed, facing along \
 the last leg. Pushing an immovable box fails after \
 {attempt} s.\n- climb_onto object: does not walk first: the robot's centre must already be \
@@ -224,6 +253,28 @@ S face ({gap} m gap), centred on it.\n- Budget: every executed primitive, failed
 remaining steps (max_steps or steps_left in the facts). A failed primitive leaves the robot and the boxes where they were (with physical skills, nearly so).\n\nANSWER with \
 the JSON object only. If the answer schema has a _reasoning field, write your reasoning there first, briefly: the \
 numbers that decide.",
+        far = if v4 {
+            "some rooms give estimates a hidden bias that grows with distance, a few centimetres per metre: a \
+height seen from 10 m can be 0.3 m off, far more than sigma_m"
+        } else {
+            "an object seen from far can look several centimetres higher or lower than it is"
+        },
+        route = if v4 {
+            "straight to the target if that route is clear, otherwise along whichever L-shaped route (along x then \
+y, or y then x) is clear and quicker"
+        } else {
+            "straight to the target or, if that is blocked, L-shaped (along x then y, or y then x)"
+        },
+        path = if v4 {
+            format!(
+                "on the ground the path runs between the centres of a {cell} m grid in the eight compass \
+directions, so a walk can end facing up to 45 degrees off the straight line to its target; the looks give the \
+heading each of them would end in; on top of an object it is a straight line",
+                cell = arbornav_core::WALK_CELL_M
+            )
+        } else {
+            "a straight line from where it starts when nothing is in the way".to_owned()
+        },
         attempt = PUSH_ATTEMPT_S,
         margin = BESIDE_MARGIN_M,
         grid = arbornav_core::TARGET_GRID_M,
@@ -273,7 +324,7 @@ only when it surely cannot), and r: {scale}{frame}",
     )
 }
 
-/// The v2 and v3 system messages of each role (built once: they are byte-stable).
+/// The v2, v3 and v4 system messages of each role (built once: they are byte-stable).
 struct SystemPrompts {
     proposer: String,
     evaluator_costs: String,
@@ -308,6 +359,8 @@ static V2_PROMPTS: LazyLock<SystemPrompts> =
     LazyLock::new(|| SystemPrompts::new(PromptVersion::V2));
 static V3_PROMPTS: LazyLock<SystemPrompts> =
     LazyLock::new(|| SystemPrompts::new(PromptVersion::V3));
+static V4_PROMPTS: LazyLock<SystemPrompts> =
+    LazyLock::new(|| SystemPrompts::new(PromptVersion::V4));
 
 /// The `$defs` of the plan schemas: one primitive (restricted to the library's skills) and its target.
 /// Object ids are plain strings: listing them as enums would repeat every id three times per schema, and

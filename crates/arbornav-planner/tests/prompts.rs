@@ -78,10 +78,10 @@ async fn requests_are_deterministic() {
     }
 }
 
-/// docs/planner.md shows the system messages of the default prompts whole: each role's text and the
+/// docs/planner.md shows the system messages of prompts v4 (the newest) whole: each role's text and the
 /// shared frame are there verbatim, so the page cannot drift from what a model is sent.
 #[test]
-fn the_docs_show_the_default_system_prompts_verbatim() {
+fn the_docs_show_the_v4_system_prompts_verbatim() {
     use arbornav_planner::LlmRole;
     let docs = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -89,15 +89,48 @@ fn the_docs_show_the_default_system_prompts_verbatim() {
     ))
     .unwrap();
     for role in LlmRole::ALL {
-        let prompt = role.system_prompt_for(PromptVersion::default(), true);
+        let prompt = role.system_prompt_for(PromptVersion::V4, true);
         let (own, frame) = prompt.split_once("\n\nWORLD.").unwrap();
         assert!(
             docs.contains(own),
-            "docs/planner.md lacks the v2 {role} prompt"
+            "docs/planner.md lacks the v4 {role} prompt"
         );
         assert!(
             docs.contains(&format!("WORLD.{frame}")),
-            "docs/planner.md lacks the v2 frame"
+            "docs/planner.md lacks the v4 frame"
         );
     }
+}
+
+/// Prompts v4 give the proposer and the arborist the looks: walks the belief can execute that end facing
+/// unseen cells, best first by what they reveal per second; the evaluator and the advisor do without.
+#[tokio::test]
+async fn v4_facts_list_looks_for_the_roles_that_write_plans() {
+    let calls = first_calls(PromptVersion::V4).await;
+    let facts = |role: &str| -> serde_json::Value {
+        let c = calls.get(role).unwrap_or_else(|| panic!("no {role} call"));
+        let user = c.request.messages.last().unwrap();
+        serde_json::from_str(&user.content).unwrap()
+    };
+    let proposer = facts("proposer");
+    let looks = proposer["looks"]
+        .as_array()
+        .expect("the proposer's facts list looks");
+    assert!(!looks.is_empty() && looks.len() <= 4, "{looks:?}");
+    let unseen = proposer["unseen_m"].as_array().unwrap().len();
+    let rate = |l: &serde_json::Value| {
+        let reveals = l["reveals"].as_u64().unwrap();
+        let near = l["near_goal"].as_u64().unwrap_or(0);
+        assert!(near <= reveals && reveals as usize <= unseen, "{l}");
+        (reveals + 2 * near) as f64 / (l["s"].as_f64().unwrap() + 5.0)
+    };
+    for pair in looks.windows(2) {
+        // Rounded seconds: ties within rounding may come in either order.
+        assert!(rate(&pair[0]) >= rate(&pair[1]) - 0.05, "{pair:?}");
+    }
+    assert!(looks[0]["near_goal"].as_u64().unwrap_or(0) > 0, "{looks:?}");
+    for role in ["evaluator", "advisor"] {
+        assert!(facts(role).get("looks").is_none(), "{role}");
+    }
+    assert!(facts("arborist").get("looks").is_some());
 }

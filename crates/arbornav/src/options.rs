@@ -43,7 +43,8 @@ pub struct PlannerArgs {
     /// Cost of every node in the robust backup.
     #[arg(long, default_value_t = 0.1)]
     pub step_cost: f64,
-    /// Prompts: v3 (v2 and the cells not yet seen), v2 (geometry computed, rules stated exactly, exploring
+    /// Prompts: v3 (v2 and the cells not yet seen), v4 (v3, cells seen only as a whole, and the walks that
+    /// would reveal them: for real models), v2 (geometry computed, rules stated exactly, exploring
     /// plans) or v1 (the first prompts).
     #[arg(long, default_value = "v3")]
     pub prompts: String,
