@@ -225,13 +225,13 @@ pub struct LookFact {
     /// How many cells of `unseen_m` would come into view.
     pub reveals: usize,
     /// How many of those lie near the goal (omitted when none).
-    #[serde(default, skip_serializing_if = "is_none_usize")]
+    #[serde(default, skip_serializing_if = "is_zero_count")]
     pub near_goal: usize,
     /// The walk's estimated time, seconds.
     pub s: f64,
 }
 
-fn is_none_usize(n: &usize) -> bool {
+fn is_zero_count(n: &usize) -> bool {
     *n == 0
 }
 

@@ -32,10 +32,12 @@ pub enum PromptVersion {
     /// (`unseen_m`), and the movability values as the facts write them.
     #[default]
     V3,
-    /// Prompts v4 (`--prompts v4`, measured with a capable model; not yet the default because the offline
-    /// backend explores worse with v4's stricter unseen cells in physics): v3 plus `looks`, the walks that would end facing unseen cells and how
-    /// many each would reveal (computed as the offline backend rates its own looks), which L a push takes,
-    /// and how far heights seen from far can be off.
+    /// Prompts v4 (`--prompts v4`, for real models; measured with a capable model, docs/planner.md): v3
+    /// with unseen cells counted seen only as a whole, plus `looks`, the walks that would end facing unseen
+    /// cells and how many each would reveal (computed as the offline backend rates its own looks), which L
+    /// a push takes, how a walk's path runs, and how far heights seen from far can be off. Not yet the
+    /// default: the offline backend explores by the unseen cells, so v4 changes its episodes, and its
+    /// physics table has not been measured on the machine the committed one comes from.
     V4,
 }
 
