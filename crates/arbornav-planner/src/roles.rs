@@ -36,8 +36,7 @@ pub enum PromptVersion {
     /// with unseen cells counted seen only as a whole, plus `looks`, the walks that would end facing unseen
     /// cells and how many each would reveal (computed as the offline backend rates its own looks), which L
     /// a push takes, how a walk's path runs, and how far heights seen from far can be off. Not yet the
-    /// default: the offline backend explores by the unseen cells, so v4 changes its episodes, and its
-    /// physics table has not been measured on the machine the committed one comes from.
+    /// default: with a capable model it has done as well as v3 so far, not better (docs/planner.md).
     V4,
 }
 

@@ -1,4 +1,4 @@
-//! Costs of the physics skills: one policy step (tract inference) per skill, and 5 s of simulated time in
+//! Costs of the physics skills: one policy step (the fixed-order graph interpreter) per skill, and 5 s of simulated time in
 //! the S1-S4 scenes (50 control periods of the walk policy heading for the platform: observation, inference,
 //! 5 physics steps each), on one core. Real-time factor = 5 s / the measured time.
 //! Run: `cargo bench -p arbornav-skills --bench skills -- --warm-up-time 1 --measurement-time 3`.

@@ -2,7 +2,9 @@
 //!
 //! The skills of arbornav executed in physics (the paper's §3.2): walk_to, push_to and climb_onto as small
 //! ONNX policies, trained offline with PPO in this crate's own vectorized environments ([`train`]), run
-//! with tract at [`CONTROL_HZ`] on the robot's locomotion layer in Rapier (`arbornav_sim::Locomotion`).
+//! at [`CONTROL_HZ`] on the robot's locomotion layer in Rapier (`arbornav_sim::Locomotion`). The graphs
+//! are run in one fixed order of f32 operations, so a policy acts the same bits on every CPU (tract's
+//! kernels, chosen by CPU, did not; tract-onnx still reads the file).
 //!
 //! - [`SkillGoal`] / [`SkillLayout`]: what each policy observes and when its skill is done, the one
 //!   definition shared by training, loading and execution.
@@ -35,6 +37,7 @@
 mod error;
 mod executor;
 mod fingerprint;
+mod graph;
 mod policy;
 mod skill;
 pub mod train;

@@ -1,4 +1,5 @@
-//! Skill policies: an ONNX graph run with tract, and its JSON sidecar (`docs/policies.md`).
+//! Skill policies: an ONNX graph, run in a fixed order of operations by [`crate::graph`] so that it
+//! acts the same on every CPU, and its JSON sidecar (`docs/policies.md`).
 //!
 //! Loading checks everything a wrong file could get wrong before the first step: the sidecar's format,
 //! skill, observation layout (dimension and names, against [`SkillLayout`]), action layout and control
@@ -6,14 +7,15 @@
 //! actions. Every error names the file and, for shapes, the shape expected.
 
 use crate::SkillError;
+use crate::graph::Graph;
 use crate::skill::{ACTION_NAMES, ACTION_SCALE, CONTROL_HZ, SkillLayout};
 use arbornav_core::SkillKind;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use tract_onnx::prelude::*;
-use tract_onnx::tract_hir::infer::Factoid;
+use tract_onnx::pb;
+use tract_onnx::prelude::Framework;
 
 /// The sidecar format this version reads.
 pub const SIDECAR_FORMAT: &str = "arbornav-policy/1";
@@ -69,7 +71,8 @@ pub struct Policy {
     origin: PathBuf,
     /// `sha256:<hex>` of the graph's bytes.
     digest: String,
-    plan: Arc<TypedRunnableModel>,
+    /// The graph, run in a fixed order of operations ([`crate::graph`]).
+    graph: Arc<Graph>,
 }
 
 impl std::fmt::Debug for Policy {
@@ -115,53 +118,67 @@ impl Policy {
         let skill = sidecar.skill;
         let dim = sidecar.observation.dim;
         let err = |reason: String| SkillError::policy(&origin, reason);
-        let mut model = tract_onnx::onnx()
-            .model_for_read(&mut std::io::Cursor::new(onnx))
+        let model = tract_onnx::onnx()
+            .proto_model_for_read(&mut std::io::Cursor::new(onnx))
             .map_err(|e| err(format!("not a readable ONNX model: {e}")))?;
-        let inputs = model.inputs.len();
-        if inputs != 1 {
+        let Some(graph_proto) = model.graph.as_ref() else {
+            return Err(err("not a readable ONNX model: it holds no graph".into()));
+        };
+        // The declared input shape, where the graph declares one, must be the layout's.
+        let initializers: Vec<&str> = graph_proto
+            .initializer
+            .iter()
+            .map(|t| t.name.as_str())
+            .collect();
+        let declared: Vec<Option<i64>> = graph_proto
+            .input
+            .iter()
+            .find(|i| !initializers.contains(&i.name.as_str()))
+            .and_then(|i| i.r#type.as_ref())
+            .and_then(|t| match &t.value {
+                Some(pb::type_proto::Value::TensorType(t)) => t.shape.as_ref(),
+                None => None,
+            })
+            .map(|shape| {
+                shape
+                    .dim
+                    .iter()
+                    .map(|d| match d.value {
+                        Some(pb::tensor_shape_proto::dimension::Value::DimValue(v)) => Some(v),
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let fits = match declared.as_slice() {
+            [] | [_, None] => true,
+            [_, Some(n)] => i64::try_from(dim).ok() == Some(*n),
+            _ => false,
+        };
+        if !fits {
+            let shown: Vec<String> = declared
+                .iter()
+                .map(|d| d.map_or_else(|| "?".to_string(), |d| d.to_string()))
+                .collect();
             return Err(err(format!(
-                "the graph has {inputs} inputs; a policy takes one, {} f32",
+                "the graph takes input [{}], but the {} observation is {}",
+                shown.join(", "),
+                skill.as_str(),
                 shape_text(dim)
             )));
         }
-        // The declared input shape, where the graph declares one, must be the layout's.
-        if let Ok(fact) = model.input_fact(0) {
-            let dims: Vec<Option<TDim>> = fact.shape.dims().map(|d| d.concretize()).collect();
-            let fits = match dims.as_slice() {
-                [] => true,
-                [_, None] => true,
-                [_, Some(n)] => n.to_i64().ok() == i64::try_from(dim).ok(),
-                _ => false,
-            };
-            if !fits {
-                let shown: Vec<String> = dims
-                    .iter()
-                    .map(|d| {
-                        d.as_ref()
-                            .map_or_else(|| "?".to_string(), |d| d.to_string())
-                    })
-                    .collect();
-                return Err(err(format!(
-                    "the graph takes input [{}], but the {} observation is {}",
-                    shown.join(", "),
-                    skill.as_str(),
-                    shape_text(dim)
-                )));
-            }
+        let graph = Graph::compile(&model, dim).map_err(|reason| {
+            err(format!(
+                "the graph does not run on a {} f32 input: {reason}",
+                shape_text(dim)
+            ))
+        })?;
+        if graph.output_dim() != 3 {
+            return Err(err(format!(
+                "the graph gives output [1, {}], a policy gives [1, 3] actions",
+                graph.output_dim()
+            )));
         }
-        model
-            .set_input_fact(0, f32::fact([1, dim]).into())
-            .map_err(|e| err(format!("cannot take input {}: {e}", shape_text(dim))))?;
-        let plan = model
-            .into_optimized()
-            .and_then(|m| m.into_runnable())
-            .map_err(|e| {
-                err(format!(
-                    "the graph does not run on a {} f32 input: {e}",
-                    shape_text(dim)
-                ))
-            })?;
         let policy = Policy {
             skill,
             obs_dim: dim,
@@ -174,7 +191,7 @@ impl Policy {
                     .map(|b| format!("{b:02x}"))
                     .collect::<String>()
             ),
-            plan,
+            graph: Arc::new(graph),
         };
         let probe = policy.act(&vec![0.0; dim])?;
         if probe.iter().any(|a| !a.is_finite()) {
@@ -214,26 +231,9 @@ impl Policy {
                 shape_text(self.obs_dim)
             )));
         }
-        let input = Tensor::from_shape(&[1, self.obs_dim], obs)
-            .map_err(|e| err(format!("cannot build the input tensor: {e}")))?;
-        let out = self
-            .plan
-            .run(tvec!(input.into()))
-            .map_err(|e| err(format!("inference failed: {e}")))?;
-        let first = out
-            .first()
-            .ok_or_else(|| err("the graph gives no output".into()))?;
-        let view = first
-            .to_plain_array_view::<f32>()
-            .map_err(|e| err(format!("the output is not f32: {e}")))?;
-        let shape = view.shape().to_vec();
-        if shape != [1, 3] {
-            return Err(err(format!(
-                "the graph gives output {shape:?}, a policy gives [1, 3] actions"
-            )));
-        }
+        let out = self.graph.run(obs);
         let mut a = [0.0f32; 3];
-        for (slot, x) in a.iter_mut().zip(view.iter()) {
+        for (slot, x) in a.iter_mut().zip(&out) {
             *slot = if x.is_finite() {
                 x.clamp(-1.0, 1.0)
             } else {

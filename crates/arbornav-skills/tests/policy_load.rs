@@ -148,3 +148,77 @@ fn acting_on_an_observation_of_the_wrong_length_is_an_error() {
         .to_string();
     assert!(msg.contains("3 values") && msg.contains("[1, 24]"), "{msg}");
 }
+
+/// Observations to compare actions on: 400 per skill, fixed, spread over ±3 in every value (beyond what
+/// the skills observe, so that both sides of every nonlinearity are met).
+fn observations(dim: usize) -> Vec<Vec<f32>> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5EED_2026);
+    (0..400)
+        .map(|_| (0..dim).map(|_| rng.random_range(-3.0f32..3.0)).collect())
+        .collect()
+}
+
+/// The fixed-order interpreter computes what tract computes from the same file, to rounding.
+#[test]
+fn the_policies_act_as_tract_runs_their_graphs() {
+    use tract_onnx::prelude::*;
+    for skill in SkillKind::ALL {
+        let path = committed().join(format!("{}.onnx", skill.as_str()));
+        let policy = Policy::load(&committed(), skill).expect("load");
+        let dim = policy.obs_dim();
+        let plan = tract_onnx::onnx()
+            .model_for_path(&path)
+            .and_then(|m| m.with_input_fact(0, f32::fact([1, dim]).into()))
+            .and_then(|m| m.into_optimized())
+            .and_then(|m| m.into_runnable())
+            .expect("tract loads the graph");
+        let mut worst = 0.0f32;
+        for obs in observations(dim) {
+            let ours = policy.act(&obs).expect("act");
+            let input = Tensor::from_shape(&[1, dim], &obs).expect("tensor");
+            let out = plan.run(tvec!(input.into())).expect("tract runs");
+            let theirs = out[0].to_plain_array_view::<f32>().expect("f32");
+            for (a, b) in ours.iter().zip(theirs.iter()) {
+                worst = worst.max((a - b.clamp(-1.0, 1.0)).abs());
+            }
+        }
+        assert!(
+            worst < 1e-5,
+            "{skill:?}: actions differ from tract's by {worst}"
+        );
+    }
+}
+
+/// The exact bits of the committed policies' actions: the digest of 400 actions per skill. The
+/// physics benchmarks depend on these bits, so they must be the same on every machine; tract's
+/// CPU-chosen kernels were not (docs/robot.md). A change to how `graph.rs` orders its arithmetic
+/// changes the digest, and with it the physics tables: refresh both together.
+#[test]
+fn the_policies_act_the_same_bits_on_every_cpu() {
+    use sha2::{Digest, Sha256};
+    let set = PolicySet::embedded().expect("embedded policies load");
+    let mut digests = Vec::new();
+    for skill in SkillKind::ALL {
+        let policy = set.get(skill);
+        let mut hash = Sha256::new();
+        for obs in observations(policy.obs_dim()) {
+            for a in policy.act(&obs).expect("act") {
+                hash.update(a.to_bits().to_le_bytes());
+            }
+        }
+        let hex: String = hash.finalize()[..8]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        digests.push(format!("{}:{hex}", skill.as_str()));
+    }
+    assert_eq!(
+        digests,
+        [
+            "walk_to:ff79faea650312ea",
+            "push_to:9dc01dc6d9d21733",
+            "climb_onto:6e06dd47a264a483"
+        ]
+    );
+}
