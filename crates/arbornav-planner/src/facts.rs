@@ -342,12 +342,39 @@ impl SceneFacts {
     ) -> Self {
         let (mut facts, belief) = Self::with_geometry(task, obs, learned);
         facts.unseen_m = unseen_cells(&task.area, poses, &belief, &task.robot, CellRule::Whole);
-        let unseen: Vec<Vec2> = facts
+        facts.add_looks(&belief);
+        facts
+    }
+
+    /// The facts of prompts version 5: `unseen_m` by [`CellRule::Whole`] for every role, without the
+    /// cells the robot stood in at any pose of `poses` ([`without_cells_stood_in`]); `looks` (as in
+    /// [`SceneFacts::new_v4`]) when `with_looks`, for the roles that write plans.
+    pub fn new_v5(
+        task: &TaskSpec,
+        obs: &Observation,
+        learned: &BTreeMap<ObjectId, Movability>,
+        poses: &[(Vec3, f64)],
+        with_looks: bool,
+    ) -> Self {
+        let (mut facts, belief) = Self::with_geometry(task, obs, learned);
+        facts.unseen_m = without_cells_stood_in(
+            unseen_cells(&task.area, poses, &belief, &task.robot, CellRule::Whole),
+            poses,
+        );
+        if with_looks {
+            facts.add_looks(&belief);
+        }
+        facts
+    }
+
+    /// Fills `looks` from `unseen_m`, on the belief these facts describe.
+    fn add_looks(&mut self, belief: &SceneModel) {
+        let unseen: Vec<Vec2> = self
             .unseen_m
             .iter()
             .map(|c| Vec2::new(c[0], c[1]))
             .collect();
-        facts.looks = crate::looks::ranked_looks(&belief, &facts.goal, &unseen, MAX_LOOKS)
+        self.looks = crate::looks::ranked_looks(belief, &self.goal, &unseen, MAX_LOOKS)
             .into_iter()
             .map(|l| LookFact {
                 walk_to: [cm(l.to.x), cm(l.to.y)],
@@ -357,7 +384,6 @@ impl SceneFacts {
                 s: (l.duration_s * 10.0).round() / 10.0,
             })
             .collect();
-        facts
     }
 
     /// The v2 facts and the belief model they were computed on.
@@ -588,6 +614,20 @@ pub fn unseen_cells(
         }
     }
     out
+}
+
+/// `cells` (centres of [`UNSEEN_CELL_M`] cells, as [`unseen_cells`] gives them) without those the robot's
+/// centre stood in at one of `poses` (prompts v5): the robot has been there, and under
+/// [`CellRule::Whole`] the corners of the cell behind it, outside the field of view, kept it listed as
+/// unexplored, so a model was offered to look at where it stood.
+pub fn without_cells_stood_in(mut cells: Vec<[f64; 2]>, poses: &[(Vec3, f64)]) -> Vec<[f64; 2]> {
+    let half = UNSEEN_CELL_M / 2.0;
+    cells.retain(|c| {
+        !poses
+            .iter()
+            .any(|(p, _)| (p.x - c[0]).abs() <= half && (p.y - c[1]).abs() <= half)
+    });
+    cells
 }
 
 /// How much of a cell of [`unseen_cells`] observations must cover for it to count as seen.
@@ -897,6 +937,21 @@ mod tests {
         assert!(after.len() < cells.len());
         // no poses: every cell outside a footprint is unseen
         assert_eq!(unseen(&[]).len(), 40);
+    }
+
+    /// The cells a pose stood in leave the list (on a boundary, both neighbours do); others stay.
+    #[test]
+    fn cells_stood_in_are_not_unseen() {
+        let cells = vec![[0.5, 0.5], [1.5, 0.5], [2.5, 0.5], [1.5, 1.5]];
+        let poses = [
+            (Vec3::new(1.2, 0.7, 0.0), 0.0),
+            (Vec3::new(2.0, 1.4, 0.2), 1.0),
+        ];
+        assert_eq!(
+            without_cells_stood_in(cells.clone(), &poses),
+            vec![[0.5, 0.5], [2.5, 0.5]]
+        );
+        assert_eq!(without_cells_stood_in(cells.clone(), &[]), cells);
     }
 
     #[test]

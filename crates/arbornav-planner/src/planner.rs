@@ -576,6 +576,14 @@ impl Episode<'_, '_> {
             PromptVersion::V3 | PromptVersion::V4 => {
                 SceneFacts::new_v3(&self.task, obs, &self.learned, &self.poses)
             }
+            // One unseen_m for every role; the looks again only for the roles that write plans.
+            PromptVersion::V5 => SceneFacts::new_v5(
+                &self.task,
+                obs,
+                &self.learned,
+                &self.poses,
+                matches!(role, LlmRole::Proposer | LlmRole::Arborist),
+            ),
         }
     }
 

@@ -38,14 +38,21 @@ pub enum PromptVersion {
     /// a push takes, how a walk's path runs, and how far heights seen from far can be off. Not yet the
     /// default: with a capable model it has done as well as v3 so far, not better (docs/planner.md).
     V4,
+    /// Prompts v5 (`--prompts v5`): v4 with one `unseen_m` for every role (v4 gave the evaluator and the
+    /// advisor the cells by the centre rule, the plan writers by the whole-cell rule, and a capable model
+    /// found the lists of one state disagreeing), the cells the robot stood in when it observed left out
+    /// of it (what it stood in is not unexplored, and v4 kept the cell under a robot listed, its far
+    /// corners being behind it), and the rule that decides a cell is seen stated in the frame.
+    V5,
 }
 
 impl PromptVersion {
-    pub const ALL: [PromptVersion; 4] = [
+    pub const ALL: [PromptVersion; 5] = [
         PromptVersion::V1,
         PromptVersion::V2,
         PromptVersion::V3,
         PromptVersion::V4,
+        PromptVersion::V5,
     ];
 
     /// The version's name: `v1`, `v2`.
@@ -55,6 +62,7 @@ impl PromptVersion {
             PromptVersion::V2 => "v2",
             PromptVersion::V3 => "v3",
             PromptVersion::V4 => "v4",
+            PromptVersion::V5 => "v5",
         }
     }
 }
@@ -71,7 +79,7 @@ impl std::str::FromStr for PromptVersion {
         PromptVersion::ALL
             .into_iter()
             .find(|v| v.as_str() == s)
-            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1, v2, v3 or v4)"))
+            .ok_or_else(|| format!("unknown prompt version `{s}` (expected v1, v2, v3, v4 or v5)"))
     }
 }
 
@@ -130,6 +138,7 @@ impl LlmRole {
             PromptVersion::V2 => V2_PROMPTS.of(self, costs),
             PromptVersion::V3 => V3_PROMPTS.of(self, costs),
             PromptVersion::V4 => V4_PROMPTS.of(self, costs),
+            PromptVersion::V5 => V5_PROMPTS.of(self, costs),
         }
     }
 }
@@ -183,22 +192,33 @@ marked here."
 /// executor's own constants (arbornav-core's feasibility rules), so the prompt cannot drift from what is
 /// checked. v3 differs in two sentences: the movability values as the facts write them, and the unseen
 /// cells; v4 explains the looks (which only the roles that write plans get), says which L a push takes, how a
-/// walk's path runs, and how far heights seen from far can be off.
+/// walk's path runs, and how far heights seen from far can be off; v5 states when a cell counts as seen.
 fn v2_frame(version: PromptVersion) -> String {
     let v3 = version >= PromptVersion::V3;
     let v4 = version >= PromptVersion::V4;
+    let v5 = version >= PromptVersion::V5;
     let movable_rule = if v3 {
         "a box becomes immovable after a push that did not move it, movable after one that did; walk_sides is \
 left out when no side can be reached now."
     } else {
         "a box becomes false after a push that did not move it."
     };
-    let unseen = if v3 {
+    let unseen = if v5 {
+        format!(
+            " unseen_m lists the centres of the 1 m cells of area_m that no observation has covered whole yet (a \
+cell counts as seen once its centre and the four points {off} m from it in both x and y have each been in view; \
+worked out from the robot's past poses, robot.sensing_range_m, robot.fov_deg and the estimated heights of what \
+stands in between; cells inside known objects and the cells the robot stood in when it observed are left out): \
+what has not been found may be there.",
+            off = crate::facts::CELL_SAMPLE_OFFSET * crate::facts::UNSEEN_CELL_M
+        )
+    } else if v3 {
         " unseen_m lists the centres of the 1 m cells of area_m that no observation has covered yet (worked out \
 from the robot's past poses, robot.sensing_range_m, robot.fov_deg and the estimated heights of what stands in \
 between; cells inside known objects are left out): what has not been found may be there."
+            .to_owned()
     } else {
-        ""
+        String::new()
     };
     let looks = if v4 {
         format!(
@@ -325,7 +345,7 @@ only when it surely cannot), and r: {scale}{frame}",
     )
 }
 
-/// The v2, v3 and v4 system messages of each role (built once: they are byte-stable).
+/// The v2 to v5 system messages of each role (built once: they are byte-stable).
 struct SystemPrompts {
     proposer: String,
     evaluator_costs: String,
@@ -362,6 +382,8 @@ static V3_PROMPTS: LazyLock<SystemPrompts> =
     LazyLock::new(|| SystemPrompts::new(PromptVersion::V3));
 static V4_PROMPTS: LazyLock<SystemPrompts> =
     LazyLock::new(|| SystemPrompts::new(PromptVersion::V4));
+static V5_PROMPTS: LazyLock<SystemPrompts> =
+    LazyLock::new(|| SystemPrompts::new(PromptVersion::V5));
 
 /// The `$defs` of the plan schemas: one primitive (restricted to the library's skills) and its target.
 /// Object ids are plain strings: listing them as enums would repeat every id three times per schema, and

@@ -78,10 +78,10 @@ async fn requests_are_deterministic() {
     }
 }
 
-/// docs/planner.md shows the system messages of prompts v4 (the newest) whole: each role's text and the
+/// docs/planner.md shows the system messages of prompts v5 (the newest) whole: each role's text and the
 /// shared frame are there verbatim, so the page cannot drift from what a model is sent.
 #[test]
-fn the_docs_show_the_v4_system_prompts_verbatim() {
+fn the_docs_show_the_v5_system_prompts_verbatim() {
     use arbornav_planner::LlmRole;
     let docs = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -89,15 +89,15 @@ fn the_docs_show_the_v4_system_prompts_verbatim() {
     ))
     .unwrap();
     for role in LlmRole::ALL {
-        let prompt = role.system_prompt_for(PromptVersion::V4, true);
+        let prompt = role.system_prompt_for(PromptVersion::V5, true);
         let (own, frame) = prompt.split_once("\n\nWORLD.").unwrap();
         assert!(
             docs.contains(own),
-            "docs/planner.md lacks the v4 {role} prompt"
+            "docs/planner.md lacks the v5 {role} prompt"
         );
         assert!(
             docs.contains(&format!("WORLD.{frame}")),
-            "docs/planner.md lacks the v4 frame"
+            "docs/planner.md lacks the v5 frame"
         );
     }
 }
@@ -133,4 +133,35 @@ async fn v4_facts_list_looks_for_the_roles_that_write_plans() {
         assert!(facts(role).get("looks").is_none(), "{role}");
     }
     assert!(facts("arborist").get("looks").is_some());
+}
+
+/// Prompts v5 give every role one list of unseen cells: the evaluator rates the proposer's plans on the
+/// state the proposer saw, and gets the same `unseen_m` (under v4 it got the centre rule's, shorter list),
+/// without the cell the robot stands in.
+#[tokio::test]
+async fn v5_gives_every_role_the_same_unseen_cells() {
+    let unseen = |calls: &BTreeMap<String, LlmCallRecord>, role: &str| -> serde_json::Value {
+        let c = calls.get(role).unwrap_or_else(|| panic!("no {role} call"));
+        let facts: serde_json::Value =
+            serde_json::from_str(&c.request.messages.last().unwrap().content).unwrap();
+        facts["unseen_m"].clone()
+    };
+    let v4 = first_calls(PromptVersion::V4).await;
+    assert_ne!(unseen(&v4, "proposer"), unseen(&v4, "evaluator"));
+    let v5 = first_calls(PromptVersion::V5).await;
+    let cells = unseen(&v5, "proposer");
+    assert_eq!(cells, unseen(&v5, "evaluator"));
+    let facts: serde_json::Value =
+        serde_json::from_str(&v5["proposer"].request.messages.last().unwrap().content).unwrap();
+    let at = &facts["robot"]["at_m"];
+    let (x, y) = (at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
+    let stood_in = |c: &serde_json::Value| {
+        (c[0].as_f64().unwrap() - x).abs() <= 0.5 && (c[1].as_f64().unwrap() - y).abs() <= 0.5
+    };
+    assert!(!cells.as_array().unwrap().iter().any(stood_in), "{cells}");
+    let v4_cells = unseen(&v4, "proposer");
+    assert!(
+        v4_cells.as_array().unwrap().iter().any(stood_in),
+        "{v4_cells}"
+    );
 }

@@ -44,8 +44,9 @@ pub struct PlannerArgs {
     #[arg(long, default_value_t = 0.1)]
     pub step_cost: f64,
     /// Prompts: v3 (v2 and the cells not yet seen), v4 (v3, cells seen only as a whole, and the walks that
-    /// would reveal them: for real models), v2 (geometry computed, rules stated exactly, exploring
-    /// plans) or v1 (the first prompts).
+    /// would reveal them: for real models), v5 (v4 with one list of unseen cells for every role, the
+    /// cells the robot stood in left out), v2 (geometry computed, rules stated exactly, exploring plans)
+    /// or v1 (the first prompts).
     #[arg(long, default_value = "v3")]
     pub prompts: String,
     /// Prompts v2: ask for a reasoning field first in every answer (v1 has none).
