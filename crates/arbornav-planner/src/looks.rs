@@ -84,27 +84,18 @@ pub(crate) fn weighted(
         .collect()
 }
 
-/// Where a look walk may end.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Stand {
-    /// In cells already seen, while there are any (the offline backend: a point in an unseen cell may be
-    /// inside what has not been seen, and a walk there fails as blocked).
-    SeenFirst,
-    /// Anywhere on the grid the belief finds free (the `looks` of prompts v4: from a corridor's exit the
-    /// only walks that face the unseen part of the area end in it; the model is told a look may run into
-    /// what has not been seen).
-    Anywhere,
-}
-
 /// Walks that end facing unseen cells: points of a grid over the area, rated first by the cells a robot
 /// there would cover facing the way it walked (a straight line from here), then the best
 /// [`LOOK_CHECKS`] checked on the belief and rated by the pose the walk really ends in (a path ends facing
 /// along its last leg). Each with the (weighted) number of cells it reveals, at least [`LOOK_MIN_CELLS`],
-/// and the robot state the walk ends in. `stand` says whether the walk may end in an unseen cell.
+/// and the robot state the walk ends in. A walk may end in an unseen cell: from a corridor's exit or
+/// from past an occluding wall, the walks that face the unseen part of the area end in it. (Keeping to
+/// seen cells, as the offline backend once did so that a walk would not run into what has not been
+/// seen, left it walking back and forth behind a tall barrier on generated scenes: 68.6 % against
+/// 74.4 % of the standard suite's solvable episodes, docs/offline-backend.md.)
 pub(crate) fn look_walks(
     belief: &SceneModel,
     unseen: &[(Vec2, usize)],
-    stand: Stand,
     rule: CellRule,
 ) -> Vec<(usize, Plan, RobotState)> {
     let here = belief.robot.position_m;
@@ -113,23 +104,12 @@ pub(crate) fn look_walks(
         .sqrt()
         .max(1.0);
     let speed = belief.robot_spec.walk_speed_m_s.max(0.1);
-    // Where to stand, it knows best where it has looked: a point in an unseen cell may be inside what has
-    // not been seen yet (a walk there fails as blocked). Points in unseen cells only when no seen one is
-    // left.
-    let in_unseen = |p: Vec2| {
-        unseen
-            .iter()
-            .any(|(c, _)| (p.x - c.x).abs() <= 0.5 && (p.y - c.y).abs() <= 0.5)
-    };
-    let mut points: Vec<Vec2> = grid_points(belief, step)
+    let points: Vec<Vec2> = grid_points(belief, step)
         .into_iter()
         .filter(|p| {
             p.distance(here.xy()) > 1.0 && !belief.objects.iter().any(|o| o.footprint.contains(*p))
         })
         .collect();
-    if stand == Stand::SeenFirst && points.iter().any(|p| !in_unseen(*p)) {
-        points.retain(|p| !in_unseen(*p));
-    }
     let mut candidates: Vec<(f64, Vec2)> = points
         .into_iter()
         .filter_map(|p| {
@@ -222,7 +202,7 @@ pub(crate) fn ranked_looks(
         .filter(|(_, k)| *k == GOAL_SURROUNDINGS_WEIGHT)
         .map(|(c, _)| (*c, 1))
         .collect();
-    let mut rated: Vec<(f64, Look)> = look_walks(belief, &w, Stand::Anywhere, CellRule::Whole)
+    let mut rated: Vec<(f64, Look)> = look_walks(belief, &w, CellRule::Whole)
         .into_iter()
         .filter_map(|(gain, plan, end)| {
             let Primitive::WalkTo {

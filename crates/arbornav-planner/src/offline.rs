@@ -28,9 +28,7 @@ use crate::facts::CellRule;
 use crate::facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts,
 };
-use crate::looks::{
-    LOOK_MIN_CELLS, LOOK_OVERHEAD_S, Stand, grid_points, look_walks, revealed, weighted,
-};
+use crate::looks::{LOOK_MIN_CELLS, LOOK_OVERHEAD_S, grid_points, look_walks, revealed, weighted};
 use crate::roles::LlmRole;
 use arbornav_core::{
     FailureReason, ObjectId, Plan, Primitive, SceneModel, SearchLimits, Side, SkillKind, Target,
@@ -141,8 +139,9 @@ impl OfflineModel {
             .and_then(|s| s.pointer("/properties/nodes/items/properties/r/maximum"))
             .and_then(Value::as_f64)
             .is_some_and(|m| m <= 0.0);
-        // How the facts' unseen cells were computed: prompts v4 count a cell seen when all of it was
-        // covered, earlier prompts when its centre was; what a look reveals is counted by the same rule.
+        // How the facts' unseen cells were computed: prompts v4 and later count a cell seen when all of
+        // it was covered, earlier prompts when its centre was; what a look reveals is counted by the same
+        // rule.
         let rule = match request.prompt_version.as_deref() {
             Some("v1" | "v2" | "v3") | None => CellRule::Centre,
             Some(_) => CellRule::Whole,
@@ -611,7 +610,7 @@ fn explore(
             .collect();
     }
     rated.extend(
-        look_walks(belief, unseen, Stand::SeenFirst, rule)
+        look_walks(belief, unseen, rule)
             .into_iter()
             .map(|(gain, p, _)| (gain, p))
             .filter(|(_, p)| allowed(p)),

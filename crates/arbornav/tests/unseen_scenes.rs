@@ -183,3 +183,14 @@ async fn proposals_are_offered_as_the_tree_holds_them() {
         assert_eq!(*p, p.normalized(), "{p} is not on the target grid");
     }
 }
+
+/// A look may end in an unseen cell. The robot starts north of a barrier with two gaps, facing east; the
+/// platform and the box its stair needs lie south of the barrier, outside the field of view, and the walks
+/// that would face them end beyond a gap, in cells not yet seen. While looks kept to cells already seen
+/// the robot walked to and fro north of the barrier (0 of 10 episodes reached the goal, all out of steps);
+/// now the first walk goes through the gap to (2.5, 3.5) and faces both.
+#[tokio::test]
+async fn a_look_may_end_in_what_has_not_been_seen() {
+    let (ok, episodes) = successes(&suite_scene("l2-s2026-000.toml")).await;
+    assert!(ok >= 9, "{ok}/10 episodes reached the goal: {episodes:?}");
+}
