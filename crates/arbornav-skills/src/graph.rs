@@ -165,11 +165,7 @@ impl Graph {
             let (dims, data) = tensor(t)?;
             values.insert(t.name.clone(), Value::Const(dims, data));
         }
-        let inputs: Vec<&pb::ValueInfoProto> = graph
-            .input
-            .iter()
-            .filter(|i| !values.contains_key(&i.name))
-            .collect();
+        let inputs = runtime_inputs(graph);
         let [input] = inputs.as_slice() else {
             return Err(format!(
                 "the graph has {} inputs; a policy takes one, [1, {input_dim}] f32",
@@ -504,6 +500,16 @@ impl Graph {
             )),
         }
     }
+}
+
+/// The inputs of `graph` that are not initializers (older files list the weights among the inputs too):
+/// what the graph is fed at run time, one for a policy.
+pub(crate) fn runtime_inputs(graph: &pb::GraphProto) -> Vec<&pb::ValueInfoProto> {
+    graph
+        .input
+        .iter()
+        .filter(|i| !graph.initializer.iter().any(|t| t.name == i.name))
+        .collect()
 }
 
 /// A constant as a row of `n` values: `n` of them, or one repeated. Its other dimensions must be 1.

@@ -7,7 +7,7 @@
 //! actions. Every error names the file and, for shapes, the shape expected.
 
 use crate::SkillError;
-use crate::graph::Graph;
+use crate::graph::{Graph, runtime_inputs};
 use crate::skill::{ACTION_NAMES, ACTION_SCALE, CONTROL_HZ, SkillLayout};
 use arbornav_core::SkillKind;
 use serde::{Deserialize, Serialize};
@@ -125,15 +125,8 @@ impl Policy {
             return Err(err("not a readable ONNX model: it holds no graph".into()));
         };
         // The declared input shape, where the graph declares one, must be the layout's.
-        let initializers: Vec<&str> = graph_proto
-            .initializer
-            .iter()
-            .map(|t| t.name.as_str())
-            .collect();
-        let declared: Vec<Option<i64>> = graph_proto
-            .input
-            .iter()
-            .find(|i| !initializers.contains(&i.name.as_str()))
+        let declared: Vec<Option<i64>> = runtime_inputs(graph_proto)
+            .first()
             .and_then(|i| i.r#type.as_ref())
             .and_then(|t| match &t.value {
                 Some(pb::type_proto::Value::TensorType(t)) => t.shape.as_ref(),
