@@ -137,7 +137,7 @@ pub struct Infeasible {
     pub duration_s: f64,
     /// The objects that stood in the way, as data (sorted, no repeats): what a pushed box would hit or
     /// overlap, what is in the robot's way or too close to where it must stand; exactly those the detail
-    /// names (for a push refused on every route, those of the first route tried, the straight one). Whoever
+    /// names (for a push refused on every route, those of every route). Whoever
     /// shows the failure decides what to tell of them (an environment hides the names of unseen ones, and
     /// remembers them as met).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -174,6 +174,54 @@ fn fail_by<T>(
     by: &ObjectId,
 ) -> Result<T, Infeasible> {
     Err(Infeasible::new(reason, detail).blocked_by(by))
+}
+
+/// The failure of a push that no route allows: every route's reason, the straight one's first (its reason
+/// is the failure's), and everything that stood in the way on any of them.
+fn refused_on_every_route(
+    object: &ObjectId,
+    to: Vec2,
+    d: Vec2,
+    errs: Vec<(usize, Infeasible)>,
+) -> Infeasible {
+    let name = |k: usize| match k {
+        0 => "straight".to_string(),
+        1 => format!(
+            "{} then {}",
+            compass(Vec2::new(d.x, 0.0)),
+            compass(Vec2::new(0.0, d.y))
+        ),
+        _ => format!(
+            "{} then {}",
+            compass(Vec2::new(0.0, d.y)),
+            compass(Vec2::new(d.x, 0.0))
+        ),
+    };
+    let mut errs = errs.into_iter();
+    let Some((k0, mut first)) = errs.next() else {
+        return Infeasible::new(
+            FailureReason::Blocked,
+            format!("{object} cannot be pushed to {}", fmt_pt(to)),
+        );
+    };
+    let rest: Vec<(usize, Infeasible)> = errs.collect();
+    if rest.is_empty() {
+        return first;
+    }
+    let mut detail = format!(
+        "no route pushes {object} to {}: {}: {}",
+        fmt_pt(to),
+        name(k0),
+        first.detail
+    );
+    for (k, e) in rest {
+        detail.push_str(&format!("; {}: {}", name(k), e.detail));
+        first.blockers.extend(e.blockers);
+    }
+    first.blockers.sort();
+    first.blockers.dedup();
+    first.detail = detail;
+    first
 }
 
 /// A world of axis-aligned objects, a feasible area and a robot, on which primitives can be checked and
@@ -547,6 +595,18 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
     }
 
     fn push(&mut self, object: &ObjectId, target: &Target) -> Result<Effect, Infeasible> {
+        self.push_along(object, target, None)
+    }
+
+    /// [`Self::push`], on the one route whose box waypoints are `along` when it is one of the routes (what
+    /// a robot tries when the way it believed free is closed by what it had not seen); on every route
+    /// otherwise.
+    fn push_along(
+        &mut self,
+        object: &ObjectId,
+        target: &Target,
+        along: Option<&[Vec2]>,
+    ) -> Result<Effect, Infeasible> {
         let m = self.model;
         let Some(bi) = m.index_of(object) else {
             return fail(
@@ -620,13 +680,25 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             routes.push(vec![Vec2::new(d.x, 0.0), Vec2::new(0.0, d.y)]);
             routes.push(vec![Vec2::new(0.0, d.y), Vec2::new(d.x, 0.0)]);
         }
-        let mut first_err: Option<Infeasible> = None;
+        let only = along.and_then(|pts| {
+            let segs: Vec<Vec2> = pts.windows(2).map(|w| w[1] - w[0]).collect();
+            routes.iter().position(|r| {
+                r.len() == segs.len() && r.iter().zip(&segs).all(|(a, b)| a.distance(*b) < 1e-6)
+            })
+        });
+        // An immovable box does not move, so nothing on its way matters: the robot walks to the side it
+        // pushes from, pushes, and finds out.
+        let moves = b.movable;
+        let mut errs: Vec<(usize, Infeasible)> = Vec::new();
         let mut best: Option<(Route, usize)> = None;
         for (k, segs) in routes.iter().enumerate() {
+            if only.is_some_and(|o| o != k) {
+                continue;
+            }
             if k == 1 && best.is_some() {
                 break;
             }
-            match self.route(bi, from, segs) {
+            match self.route(bi, from, segs, moves) {
                 Ok(r) => {
                     if best
                         .as_ref()
@@ -635,18 +707,11 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                         best = Some((r, k));
                     }
                 }
-                Err(e) => {
-                    first_err.get_or_insert(e);
-                }
+                Err(e) => errs.push((k, e)),
             }
         }
         let Some((route, k)) = best else {
-            return Err(first_err.unwrap_or_else(|| {
-                Infeasible::new(
-                    FailureReason::Blocked,
-                    format!("{object} cannot be pushed to {}", fmt_pt(to)),
-                )
-            }));
+            return Err(refused_on_every_route(object, to, d, errs));
         };
         let first_dir = routes
             .get(k)
@@ -704,8 +769,15 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         })
     }
 
-    /// Checks one route of a push (one or two segments) and prices it.
-    fn route(&mut self, bi: usize, from: Vec2, segs: &[Vec2]) -> Result<Route, Infeasible> {
+    /// Checks one route of a push (one or two segments) and prices it. With `moves` false (an immovable box) only the walk to the side the first leg pushes from is
+    /// checked: the box stays where it is.
+    fn route(
+        &mut self,
+        bi: usize,
+        from: Vec2,
+        segs: &[Vec2],
+        moves: bool,
+    ) -> Result<Route, Infeasible> {
         let m = self.model;
         let Some(b) = m.objects.get(bi) else {
             return fail(FailureReason::UnknownObject, "the pushed object vanished");
@@ -730,23 +802,25 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
             let end = pos + *s;
             let approach = pos - u * back;
             let robot_end = end - u * back;
-            let mut pts = corners(&Rect::from_center(pos, size.x, size.y)).to_vec();
-            pts.extend(corners(&Rect::from_center(end, size.x, size.y)));
-            let hull = convex_hull(pts);
-            if !convex_in_area(&hull, &m.area) {
-                return fail(
-                    FailureReason::OutsideArea,
-                    format!("{} would leave the area on its way {dir}", b.id),
-                );
-            }
-            if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
-                *k != bi && convex_overlaps_rect(&hull, &tolerated(&o.footprint, &b.footprint))
-            }) {
-                return fail_by(
-                    FailureReason::Blocked,
-                    format!("{} would hit {} on its way {dir}", b.id, o.1.id),
-                    &o.1.id,
-                );
+            if moves {
+                let mut pts = corners(&Rect::from_center(pos, size.x, size.y)).to_vec();
+                pts.extend(corners(&Rect::from_center(end, size.x, size.y)));
+                let hull = convex_hull(pts);
+                if !convex_in_area(&hull, &m.area) {
+                    return fail(
+                        FailureReason::OutsideArea,
+                        format!("{} would leave the area on its way {dir}", b.id),
+                    );
+                }
+                if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
+                    *k != bi && convex_overlaps_rect(&hull, &tolerated(&o.footprint, &b.footprint))
+                }) {
+                    return fail_by(
+                        FailureReason::Blocked,
+                        format!("{} would hit {} on its way {dir}", b.id, o.1.id),
+                        &o.1.id,
+                    );
+                }
             }
             if !grid.disc_in_area(approach) {
                 return fail(
@@ -766,34 +840,39 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
                     &o.1.id,
                 );
             }
-            if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
-                *k != bi && segment_hits_rect(approach, robot_end, &o.footprint.inflate(r))
-            }) {
-                return fail_by(
-                    FailureReason::Blocked,
-                    format!(
-                        "the robot would hit {} while pushing {} {dir}",
-                        o.1.id, b.id
-                    ),
-                    &o.1.id,
-                );
-            }
-            if !grid.disc_sweep_in_area(approach, robot_end) {
-                return fail(
-                    FailureReason::OutsideArea,
-                    format!(
-                        "the robot would leave the area while pushing {} {dir}",
-                        b.id
-                    ),
-                );
+            if moves {
+                if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
+                    *k != bi && segment_hits_rect(approach, robot_end, &o.footprint.inflate(r))
+                }) {
+                    return fail_by(
+                        FailureReason::Blocked,
+                        format!(
+                            "the robot would hit {} while pushing {} {dir}",
+                            o.1.id, b.id
+                        ),
+                        &o.1.id,
+                    );
+                }
+                if !grid.disc_sweep_in_area(approach, robot_end) {
+                    return fail(
+                        FailureReason::OutsideArea,
+                        format!(
+                            "the robot would leave the area while pushing {} {dir}",
+                            b.id
+                        ),
+                    );
+                }
             }
             legs.push(Leg {
                 box_at: pos,
                 approach,
-                robot_end,
+                robot_end: if moves { robot_end } else { approach },
                 u,
-                len: s.length(),
+                len: if moves { s.length() } else { 0.0 },
             });
+            if !moves {
+                break;
+            }
             pos = end;
         }
         // then the walks to the approach points
@@ -1052,6 +1131,19 @@ impl SceneModel {
         }
         let grid = self.area_grid();
         Evaluator::exact(self, &grid).evaluate(p)
+    }
+
+    /// What pushing `object` to `target` would do on the one route whose box waypoints are `box_path` (an
+    /// [`Effect::box_path`] computed on another model of the same scene): what a controller meets when it
+    /// takes the way it believed free. Every route is tried when `box_path` is none of this push's routes.
+    pub fn check_push_along(
+        &self,
+        object: &ObjectId,
+        target: &Target,
+        box_path: &[Vec2],
+    ) -> Result<Effect, Infeasible> {
+        let grid = self.area_grid();
+        Evaluator::exact(self, &grid).push_along(object, target, Some(box_path))
     }
 
     /// Applies the primitive: on success the model changes as the [`Effect`] says; on failure it does not

@@ -9,9 +9,9 @@ use crate::perception::Perception;
 use crate::scenario::Scenario;
 use crate::world::World;
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
-    Primitive, SceneModel, SearchBudget, SearchLimits, SearchResult, SearchStop, SkillOutcome,
-    TaskSpec, WorldSnapshot, shortest_plans_within,
+    Environment, FailureReason, Infeasible, ModelObject, Movability, ObjectId, ObjectKind,
+    Observation, Primitive, SceneModel, SearchBudget, SearchLimits, SearchResult, SearchStop,
+    SkillOutcome, TaskSpec, WorldSnapshot, shortest_plans_within,
 };
 
 /// The perfect-controller environment: ground truth in a Rapier [`World`], egocentric [`Perception`], and
@@ -86,6 +86,7 @@ impl PerfectEnv {
         let model = self.ground_truth_model();
         match model.check(primitive) {
             Err(infeasible) => {
+                let infeasible = self.as_the_robot_meets_it(&model, primitive, infeasible);
                 if infeasible.reason == FailureReason::Immovable
                     && let Primitive::PushTo { object, .. } = primitive
                 {
@@ -128,6 +129,39 @@ impl PerfectEnv {
         }
     }
 
+    /// How a primitive the ground truth refuses fails for a robot that knows only what it has seen. When
+    /// the objects it knows already refuse it, the robot refuses at once, for those reasons (it meets
+    /// nothing new). Otherwise it tries the way it believes free: a push on the route it would choose,
+    /// failing as that route fails (an immovable box is found immovable however full the way behind it;
+    /// a blocked L-route names what blocks it, not what blocks the straight one).
+    fn as_the_robot_meets_it(
+        &self,
+        truth: &SceneModel,
+        primitive: &Primitive,
+        infeasible: Infeasible,
+    ) -> Infeasible {
+        match self.known_part(truth, &[]).check(primitive) {
+            Err(refused) => refused,
+            Ok(effect) => match primitive {
+                Primitive::PushTo { object, target } => truth
+                    .check_push_along(object, target, &effect.box_path)
+                    .err()
+                    .unwrap_or(infeasible),
+                _ => infeasible,
+            },
+        }
+    }
+
+    /// The ground truth with only the objects the robot knows (and `also`): the world as the robot's
+    /// controller can plan in it.
+    fn known_part(&self, truth: &SceneModel, also: &[ObjectId]) -> SceneModel {
+        let mut known = truth.clone();
+        known
+            .objects
+            .retain(|o| self.perception.knows(&o.id) || also.contains(&o.id));
+        known
+    }
+
     /// A primitive that failed with no object to blame (no path for the walk, no way to the side a push
     /// starts from) but would run if the objects the robot has not seen were not there: the unseen objects
     /// the robot meets trying, as a robot that walks the way it believes free and meets what closes it
@@ -137,14 +171,7 @@ impl PerfectEnv {
         let truth = self.ground_truth_model();
         let clearance = self.task.robot.width_m / 2.0 + 0.1;
         let mut met: Vec<ObjectId> = Vec::new();
-        loop {
-            let mut known = truth.clone();
-            known
-                .objects
-                .retain(|o| self.perception.knows(&o.id) || met.contains(&o.id));
-            let Ok(effect) = known.check(primitive) else {
-                break;
-            };
+        while let Ok(effect) = self.known_part(&truth, &met).check(primitive) {
             let near_path = |o: &crate::world::TruthObject| {
                 let footprint = o.footprint();
                 effect

@@ -300,3 +300,102 @@ position_m = [8.0, 3.0]
     assert_eq!(next.new_objects, vec![id("green_box")]);
     assert!(next.object(&id("green_box")).is_some_and(|g| !g.visible));
 }
+
+/// A crate whose straight push to the south-east hits a kerb the robot knows, whose push south-then-east hits
+/// a post it knows, and whose push east-then-south (the way the robot believes free) hits a box out of its
+/// sensing range.
+fn crate_between(movable: bool) -> Scenario {
+    Scenario::from_toml_str(
+        &format!(
+            r#"
+name = "crate"
+instruction = "Climb onto the platform."
+[bounds]
+min = [0.0, 0.0]
+max = [10.0, 6.0]
+[goal]
+object = "platform"
+[robot]
+start = {{ x = 1.0, y = 3.0, yaw_deg = 0.0 }}
+fov_deg = 360.0
+sensing_range_m = 4.0
+[[objects]]
+id = "crate"
+kind = "box"
+colour = "red"
+size_m = [0.6, 0.6, 0.20]
+position_m = [3.0, 3.0]
+movable = {movable}
+[[objects]]
+id = "kerb"
+kind = "wall"
+colour = "grey"
+size_m = [0.3, 0.3, 0.5]
+position_m = [4.5, 2.25]
+[[objects]]
+id = "post"
+kind = "wall"
+colour = "grey"
+size_m = [0.3, 0.3, 0.5]
+position_m = [3.0, 2.0]
+[[objects]]
+id = "far_box"
+kind = "box"
+colour = "green"
+size_m = [0.6, 0.6, 0.20]
+position_m = [5.5, 3.0]
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [1.0, 1.0, 0.40]
+position_m = [9.0, 5.0]
+"#
+        ),
+        "crate.toml",
+    )
+    .unwrap()
+}
+
+/// Issue 11, class 4: a push that fails names what blocks the route the robot takes, not the straight one's
+/// obstacle, and the unseen blocker is met (in the next observation), so the robot's picture changes.
+#[test]
+fn a_push_fails_on_the_route_the_robot_takes_and_meets_its_unseen_blocker() {
+    let s = crate_between(true);
+    let mut env = PerfectEnv::new(&s, 0);
+    let o = env.observe();
+    assert!(o.object(&id("kerb")).is_some() && o.object(&id("post")).is_some());
+    assert!(o.object(&id("far_box")).is_none());
+    let out = env.execute(&Primitive::push_to("crate", Target::point(6.0, 1.5)));
+    assert_eq!(out.failure, Some(FailureReason::Blocked), "{}", out.detail);
+    assert!(
+        out.detail
+            .contains("would hit an unseen obstacle on its way east"),
+        "{}",
+        out.detail
+    );
+    assert!(!out.detail.contains("kerb"), "{}", out.detail);
+    assert!(env.observe().object(&id("far_box")).is_some());
+}
+
+/// An immovable box does not move, so what stands on its way does not matter: the robot walks to the side it
+/// pushes from, pushes, and finds it immovable (and remembers it).
+#[test]
+fn an_immovable_box_is_found_immovable_however_full_its_way() {
+    let s = crate_between(false);
+    let mut env = PerfectEnv::new(&s, 0);
+    env.observe();
+    let out = env.execute(&Primitive::push_to("crate", Target::point(6.0, 1.5)));
+    assert_eq!(
+        out.failure,
+        Some(FailureReason::Immovable),
+        "{}",
+        out.detail
+    );
+    assert!(out.duration_s > 0.0);
+    let o = env.observe();
+    assert_eq!(
+        o.object(&id("crate")).unwrap().movable,
+        arbornav_core::Movability::Immovable
+    );
+}
