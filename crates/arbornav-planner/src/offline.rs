@@ -615,6 +615,15 @@ fn explore(
             .map(|(gain, p, _)| (gain, p))
             .filter(|(_, p)| allowed(p)),
     );
+    if belief.object(goal).is_none() && rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
+        // Nothing reachable shows anything new and the goal has not been seen: the rest of the area is
+        // closed off, perhaps by a box in a gap. Clearing it, then walking out, may show what the walks
+        // cannot (without this the robot walked to and fro where it had already looked).
+        rated.extend(clearing_plans(belief, allowed).into_iter().map(|p| {
+            let gain = end_state(belief, &p).map_or(0, |m| revealed(&m, unseen, rule));
+            (gain, p)
+        }));
+    }
     if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
         return rated.into_iter().map(|(_, p)| p).collect();
     }
@@ -695,34 +704,10 @@ fn explore_around(
         if belief.robot.standing_on.is_some() {
             return out;
         }
-        let n = belief.area.len().max(1) as f64;
-        let centroid = belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n);
-        out.extend(walk_towards(belief, centroid, 1.0, 24, allowed));
+        out.extend(walk_towards(belief, area_middle(belief), 1.0, 24, allowed));
         if out.is_empty() {
             // Nothing towards the middle can be reached: a box may close the way there (a gap in a barrier).
-            // One push first, then the walk, as beside a goal that cannot be reached below.
-            // The nearest boxes' pushes only: each try is a path search that fails across the whole
-            // reachable area, and a field holds hundreds of pushes.
-            let mut nearest: Vec<(f64, Primitive)> = pushes(belief)
-                .map(|p| {
-                    let d = p
-                        .objects()
-                        .first()
-                        .and_then(|id| belief.object(id))
-                        .map_or(f64::INFINITY, |o| o.footprint.distance_to_point(here));
-                    (d, p)
-                })
-                .collect();
-            nearest.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
-            let first = nearest.into_iter().take(CLEARING_PUSHES).map(|(_, p)| p);
-            out.extend(push_then_walk(belief, first, |m| {
-                walk_towards(m, centroid, 1.0, 4, allowed)
-            }));
-            out.sort_by(|a, b| {
-                a.cost_s
-                    .total_cmp(&b.cost_s)
-                    .then_with(|| a.key().cmp(&b.key()))
-            });
+            out = clearing_plans(belief, allowed);
         }
         return out;
     }
@@ -772,6 +757,42 @@ fn explore_around(
     out
 }
 
+/// The centre of the area's corners: where a robot that has not seen the goal walks towards.
+fn area_middle(belief: &SceneModel) -> Vec2 {
+    let n = belief.area.len().max(1) as f64;
+    belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n)
+}
+
+/// One push of one of the boxes nearest the robot, then a walk towards the middle of the area (as
+/// [`walk_towards`] finds it in the belief the push leaves): how a robot shut in by a box that closes a gap
+/// gets out. The nearest boxes' pushes only ([`CLEARING_PUSHES`]; each try is a path search that fails
+/// across the whole reachable area, and a field holds hundreds of pushes), the search's candidates and
+/// [`far_pushes`]. Sorted by (time, key).
+fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<Plan> {
+    let here = belief.robot.position_m.xy();
+    let middle = area_middle(belief);
+    let mut nearest: Vec<(f64, Primitive)> = pushes(belief)
+        .chain(far_pushes(belief))
+        .map(|p| {
+            let d = p
+                .objects()
+                .first()
+                .and_then(|id| belief.object(id))
+                .map_or(f64::INFINITY, |o| o.footprint.distance_to_point(here));
+            (d, p)
+        })
+        .collect();
+    nearest.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
+    let first = nearest.into_iter().take(CLEARING_PUSHES).map(|(_, p)| p);
+    let mut out = push_then_walk(belief, first, |m| walk_towards(m, middle, 1.0, 4, allowed));
+    out.sort_by(|a, b| {
+        a.cost_s
+            .total_cmp(&b.cost_s)
+            .then_with(|| a.key().cmp(&b.key()))
+    });
+    out
+}
+
 /// The pushes among the search's candidate primitives.
 fn pushes(belief: &SceneModel) -> impl Iterator<Item = Primitive> {
     candidate_primitives(belief)
@@ -800,7 +821,36 @@ fn push_then_walk(
 }
 
 /// Most pushes tried to clear the way towards the middle of the area while the goal is unseen.
-const CLEARING_PUSHES: usize = 12;
+const CLEARING_PUSHES: usize = 16;
+
+/// How far, in the box's own extents along the push, [`far_pushes`] push a box: the search's candidates
+/// go one and two extents, which can leave a box that closed a gap in a long barrier still across its end.
+const FAR_PUSH_EXTENTS: [f64; 2] = [3.0, 4.0];
+
+/// Pushes of every movable box on the robot's level straight along x or y by [`FAR_PUSH_EXTENTS`] of its
+/// size (targets on the 5 cm grid): what clears a passage when the box stands in a corridor.
+fn far_pushes(belief: &SceneModel) -> impl Iterator<Item = Primitive> + '_ {
+    let level = belief.robot.position_m.z;
+    let snap = |v: f64| (v / arbornav_core::TARGET_GRID_M).round() * arbornav_core::TARGET_GRID_M;
+    belief
+        .objects
+        .iter()
+        .filter(move |b| b.is_pushable() && (b.base_z_m - level).abs() <= 0.02)
+        .flat_map(move |b| {
+            let c = b.center();
+            let s = b.footprint.size();
+            FAR_PUSH_EXTENTS.iter().flat_map(move |k| {
+                [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
+                    .into_iter()
+                    .map(move |(dx, dy)| {
+                        Primitive::push_to(
+                            b.id.clone(),
+                            Target::point(snap(c.x + dx * k * s.x), snap(c.y + dy * k * s.y)),
+                        )
+                    })
+            })
+        })
+}
 
 /// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot)
 /// that `allowed` lets through (a walk that failed from here is not tried again, and the next point

@@ -194,3 +194,26 @@ async fn a_look_may_end_in_what_has_not_been_seen() {
     let (ok, episodes) = successes(&suite_scene("l2-s2026-000.toml")).await;
     assert!(ok >= 9, "{ok}/10 episodes reached the goal: {episodes:?}");
 }
+
+/// A gap closed by a box must be cleared far enough to walk round the box: the robot starts west of a
+/// 1.7 m thick barrier whose one gap holds a box it cannot see from the start (`tests/scenes/box-in-the-gap.toml`).
+/// A push of one or two box lengths (the search's candidates) leaves the box across the gap's mouth, so
+/// after meeting it the proposer found nothing and the robot walked to and fro where it had already looked
+/// (0 of 10). Now a push of three or four box lengths, then the walk out, is tried once nothing reachable
+/// would show anything new.
+#[tokio::test]
+async fn a_box_in_a_long_gap_is_pushed_out_far_enough_to_walk_round() {
+    let s = scene("box-in-the-gap.toml");
+    let mut ok = 0;
+    for seed in 0..10 {
+        let (summary, executed) = run(&s, seed).await;
+        ok += u32::from(summary.success);
+        assert!(
+            executed
+                .iter()
+                .any(|(p, f)| f.is_none() && p.objects().iter().any(|o| o.as_str() == "plug")),
+            "seed {seed}: the plug was never pushed: {executed:?}"
+        );
+    }
+    assert!(ok >= 9, "{ok}/10 episodes reached the goal");
+}
