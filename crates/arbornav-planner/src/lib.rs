@@ -54,4 +54,4 @@ pub use facts::{
 pub use offline::{OFFLINE_MODEL_ID, OfflineModel};
 pub use planner::{Planner, PlannerBuilder, PlannerConfig, ProposalMode};
 pub use roles::{LlmRole, PromptVersion, REASONING_FIELD};
-pub use tree::{Aggregator, BackupParams, MergeReport, PrimitiveTree, TreeNode};
+pub use tree::{Aggregator, BackupParams, MergeReport, OpenEnd, PrimitiveTree, TreeNode};

@@ -65,6 +65,27 @@ pub struct BackupParams {
     /// Ratings above this count as this (1 in eq. (1): no cap).
     #[serde(default = "one")]
     pub max_reward: f64,
+    /// What follows a live leaf whose plan does not reach the goal (a plan that explores or clears the
+    /// way; eq. (1): nothing).
+    #[serde(default)]
+    pub open_end: OpenEnd,
+}
+
+/// How the backup values what comes after a plan that ends without reaching the goal (an exploring or
+/// clearing plan). Such a plan reaches no terminal bonus, so under eq. (1) it is worth only its own nodes:
+/// with ratings as costs, a one-step walk (about −0.15) then outranks any goal plan whose ratings add up to
+/// more than its bonus is worth after discounting (a three-step plan rated −0.35, −0.1, −0.55 is worth
+/// −0.35), and the robot goes looking instead of pushing on. A capable model's evaluator rated exactly so.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpenEnd {
+    /// Nothing follows it (eq. (1) as written).
+    #[default]
+    Nothing,
+    /// The best goal-reaching plan the robot could start now follows it: what exploring first does, if it
+    /// shows nothing better, is delay that plan by its own steps. So an open plan wins only where the goal
+    /// plans are worth less than it costs to wait for them (or where there is none).
+    BestPlan,
 }
 
 fn one() -> f64 {
@@ -79,6 +100,7 @@ impl Default for BackupParams {
             terminal_bonus: 1.0,
             step_cost: 0.1,
             max_reward: 0.0,
+            open_end: OpenEnd::BestPlan,
         }
     }
 }
@@ -89,6 +111,7 @@ impl BackupParams {
         Self {
             step_cost: 0.0,
             max_reward: 1.0,
+            open_end: OpenEnd::Nothing,
             ..Self::default()
         }
     }
@@ -450,6 +473,38 @@ impl PrimitiveTree {
     /// Recomputes `terminal` and Q for every live node (eq. (1), or the max variant), bottom-up. Dead nodes
     /// keep the Q they had when they died. Idempotent: a second backup changes nothing.
     pub fn backup(&mut self, params: &BackupParams) {
+        self.backup_after_open_ends(params, 0.0);
+        if params.open_end == OpenEnd::BestPlan
+            && let Some(best) = self.best_goal_plan_q()
+        {
+            self.backup_after_open_ends(params, best);
+        }
+    }
+
+    /// The highest Q among the pending children of the current node whose subtree reaches the goal.
+    fn best_goal_plan_q(&self) -> Option<f64> {
+        self.live_children(self.current)
+            .filter(|c| c.status == NodeStatus::Pending && self.subtree_reaches_goal(c.id))
+            .map(|c| c.q)
+            .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))))
+    }
+
+    /// Whether a live node of the subtree of `id` reaches the goal (see [`Self::reaches_goal`]).
+    fn subtree_reaches_goal(&self, id: NodeId) -> bool {
+        let mut stack = vec![id];
+        while let Some(n) = stack.pop() {
+            if let Some(node) = self.nodes.get(&n)
+                && self.reaches_goal(node)
+            {
+                return true;
+            }
+            stack.extend(self.live_children(n).map(|c| c.id));
+        }
+        false
+    }
+
+    /// [`Self::backup`] with `after_open` as the value that follows every live leaf not reaching the goal.
+    fn backup_after_open_ends(&mut self, params: &BackupParams, after_open: f64) {
         // Post-order by an explicit stack: trees are shallow, but an LLM may answer with long plans.
         let mut order = Vec::with_capacity(self.nodes.len());
         let mut stack = vec![Self::ROOT];
@@ -462,6 +517,7 @@ impl PrimitiveTree {
                 continue;
             };
             let terminal = self.reaches_goal(node);
+            let open = !terminal && id != Self::ROOT && self.live_children(id).next().is_none();
             let qs = self.live_children(id).map(|c| c.q);
             let continuation = match params.aggregator {
                 Aggregator::Sum => qs.sum::<f64>(),
@@ -469,6 +525,7 @@ impl PrimitiveTree {
                     .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))))
                     .unwrap_or(0.0),
             };
+            let continuation = if open { after_open } else { continuation };
             let bonus = if terminal { params.terminal_bonus } else { 0.0 };
             if let Some(node) = self.nodes.get_mut(&id) {
                 node.terminal = terminal;
@@ -598,6 +655,50 @@ mod tests {
             t.set_evaluation(NodeId(id), r, true).unwrap();
         }
         t
+    }
+
+    /// The first choice of a capable model's tree in S1: a push-and-climb plan it rated −0.35, −0.1,
+    /// −0.55 (the last climb at the limit on a far estimate) beside a look it rated −0.05. Under eq. (1)'s
+    /// nothing-after-an-open-plan the look is worth −0.15 and the goal plan −0.35, so the robot looked;
+    /// with the best goal plan after the look, the look is worth −0.15 + 0.9 · (−0.35) and the plan runs.
+    /// Where no plan reaches the goal, the look is valued as before and chosen.
+    #[test]
+    fn an_open_plan_is_worth_what_it_delays() {
+        let mut t = PrimitiveTree::new("platform".into());
+        t.merge_plan(
+            PrimitiveTree::ROOT,
+            &[push("blue_box"), climb("blue_box"), climb("platform")],
+        )
+        .unwrap();
+        t.merge_plan(PrimitiveTree::ROOT, &[walk("red_box")])
+            .unwrap();
+        for (id, r) in [(1, -0.35), (2, -0.1), (3, -0.55), (4, -0.05)] {
+            t.set_evaluation(NodeId(id), r, true).unwrap();
+        }
+        let nothing = BackupParams {
+            open_end: OpenEnd::Nothing,
+            ..BackupParams::default()
+        };
+        t.backup(&nothing);
+        let q = |t: &PrimitiveTree, i| t.node(NodeId(i)).unwrap().q;
+        assert!(close(q(&t, 4), -0.15));
+        assert!(close(
+            q(&t, 1),
+            -0.35 - 0.1 + 0.9 * (-0.2 + 0.9 * (-0.65 + 1.0))
+        ));
+        assert_eq!(t.select(), vec![NodeId(4)]);
+        t.backup(&BackupParams::default());
+        assert!(close(q(&t, 4), -0.15 + 0.9 * q(&t, 1)));
+        assert_eq!(t.select(), vec![NodeId(1), NodeId(2), NodeId(3)]);
+        // idempotent
+        let before: Vec<f64> = (1..=4).map(|i| q(&t, i)).collect();
+        t.backup(&BackupParams::default());
+        assert_eq!(before, (1..=4).map(|i| q(&t, i)).collect::<Vec<_>>());
+        // no goal plan: the look is worth its own node only
+        t.prune(NodeId(1)).unwrap();
+        t.backup(&BackupParams::default());
+        assert!(close(q(&t, 4), -0.15));
+        assert_eq!(t.select(), vec![NodeId(4)]);
     }
 
     #[test]

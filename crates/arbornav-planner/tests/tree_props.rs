@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use arbornav_core::{NodeId, Primitive, Side, Target};
-use arbornav_planner::{Aggregator, BackupParams, NodeStatus, PrimitiveTree};
+use arbornav_planner::{Aggregator, BackupParams, NodeStatus, OpenEnd, PrimitiveTree};
 use proptest::prelude::*;
 use std::collections::BTreeSet;
 
@@ -34,9 +34,10 @@ fn params() -> impl Strategy<Value = BackupParams> {
         0.0..3.0f64,
         0.0..0.3f64,
         prop::bool::ANY,
+        prop::bool::ANY,
     )
         .prop_map(
-            |(gamma, sum, terminal_bonus, step_cost, costs)| BackupParams {
+            |(gamma, sum, terminal_bonus, step_cost, costs, best_plan)| BackupParams {
                 gamma,
                 aggregator: if sum {
                     Aggregator::Sum
@@ -46,6 +47,11 @@ fn params() -> impl Strategy<Value = BackupParams> {
                 terminal_bonus,
                 step_cost,
                 max_reward: if costs { 0.0 } else { 1.0 },
+                open_end: if best_plan {
+                    OpenEnd::BestPlan
+                } else {
+                    OpenEnd::Nothing
+                },
             },
         )
 }

@@ -16,7 +16,9 @@ mod training;
 
 use arbornav::backend::{BackendKind, ModelArgs, build_model};
 use arbornav::bench::{BenchConfig, Ending, Progress, Totals};
-use arbornav::options::{BackupKind, OnOff, PlannerArgs, load_scenario, planner_options};
+use arbornav::options::{
+    BackupKind, OnOff, OpenPlans, PlannerArgs, load_scenario, planner_options,
+};
 use arbornav::results::EpisodeLine;
 use arbornav::{EpisodeRun, Executor, ExecutorKind, PlannerOptions};
 use arbornav_core::Environment;
@@ -116,7 +118,7 @@ impl PyPlanner {
     #[new]
     #[pyo3(signature = (
         method = "tree", backend = "offline", *, seed = 0, k = 3, gamma = 0.9, aggregator = "sum",
-        backup = "robust", step_cost = 0.1, prompts = "v3", reasoning = true, temperature = 0.7,
+        backup = "robust", step_cost = 0.1, open_plans = "best_plan", prompts = "v3", reasoning = true, temperature = 0.7,
         pricing = None, price_as = None, base_url = None, model = None, structured = "auto",
         timeout_secs = 120.0, max_retries = 4, max_concurrency = 8, rpm = None, tpm = None,
         cassette = None, record_cassette = None, manual_dir = PathBuf::from("manual")
@@ -131,6 +133,7 @@ impl PyPlanner {
         aggregator: &str,
         backup: &str,
         step_cost: f64,
+        open_plans: &str,
         prompts: &str,
         reasoning: bool,
         temperature: f64,
@@ -166,6 +169,15 @@ impl PyPlanner {
             other => {
                 return Err(PyValueError::new_err(format!(
                     "backup: unknown backup {other:?} (robust or paper)"
+                )));
+            }
+        };
+        let open_plans = match open_plans {
+            "best_plan" => OpenPlans::BestPlan,
+            "nothing" => OpenPlans::Nothing,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "open_plans: unknown value {other:?} (best_plan or nothing)"
                 )));
             }
         };
@@ -212,6 +224,7 @@ impl PyPlanner {
             aggregator: aggregator.to_owned(),
             backup,
             step_cost,
+            open_plans,
             prompts: prompts.to_owned(),
             reasoning: if reasoning { OnOff::On } else { OnOff::Off },
             temperature: temperature as f32,

@@ -272,6 +272,7 @@ def test_wrong_return_type_ends_the_episode_naming_the_method() -> None:
         (lambda: arbornav.Planner(backend="gpt"), ValueError, "backend"),
         (lambda: arbornav.Planner(aggregator="mean"), ValueError, "aggregator"),
         (lambda: arbornav.Planner(step_cost=2.0), ValueError, "step_cost must be within [0, 1]"),
+        (lambda: arbornav.Planner(open_plans="all"), ValueError, "open_plans"),
         (lambda: arbornav.Planner(timeout_secs=0), ValueError, "timeout_secs"),
         (lambda: arbornav.Planner(structured="yaml"), ValueError, "structured"),
         (lambda: arbornav.Planner(prompts="v9"), ValueError, "v9"),

@@ -5,7 +5,8 @@ use anyhow::{Context, Result};
 use arbornav_core::Environment;
 use arbornav_llm::{BackendInfo, ChatModel, CostLedger, Pricing};
 use arbornav_planner::{
-    Aggregator, BackupParams, EpisodeSummary, EventSink, Method, NullSink, Planner, PromptVersion,
+    Aggregator, BackupParams, EpisodeSummary, EventSink, Method, NullSink, OpenEnd, Planner,
+    PromptVersion,
 };
 use arbornav_record::{McapRecorder, RecordingMeta};
 use arbornav_sim::{PerfectEnv, Scenario};
@@ -136,6 +137,8 @@ pub struct PlannerOptions {
     pub step_cost: f64,
     /// Ratings above this count as this (0: ratings are costs, the default; 1: eq. (1) as written).
     pub max_reward: f64,
+    /// What the backup counts after a plan that ends without reaching the goal; see [`OpenEnd`].
+    pub open_end: OpenEnd,
     /// Which prompts the planner sends.
     pub prompts: PromptVersion,
     /// Prompts v2: a reasoning field first in every answer.
@@ -159,6 +162,7 @@ impl PlannerOptions {
             aggregator: Aggregator::Sum,
             step_cost: BackupParams::default().step_cost,
             max_reward: BackupParams::default().max_reward,
+            open_end: BackupParams::default().open_end,
             prompts: PromptVersion::default(),
             reasoning: true,
             temperature: 0.7,
@@ -190,8 +194,13 @@ impl PlannerOptions {
                 " (eq. (1) as written)".to_owned()
             } else {
                 format!(
-                    " with step cost {} and ratings capped at {}",
-                    self.step_cost, self.max_reward
+                    " with step cost {}, ratings capped at {}{}",
+                    self.step_cost,
+                    self.max_reward,
+                    match self.open_end {
+                        OpenEnd::BestPlan => " and the best goal plan counted after open plans",
+                        OpenEnd::Nothing => " and nothing counted after open plans",
+                    }
                 )
             },
             executor.description()
@@ -210,6 +219,7 @@ impl PlannerOptions {
                 aggregator: self.aggregator,
                 step_cost: self.step_cost,
                 max_reward: self.max_reward,
+                open_end: self.open_end,
                 ..BackupParams::default()
             })
             .prompts(self.prompts)

@@ -5,7 +5,7 @@ use crate::PlannerOptions;
 use crate::backend::{BackendKind, ModelArgs};
 use anyhow::{Context, Result, bail};
 use arbornav_llm::Pricing;
-use arbornav_planner::Aggregator;
+use arbornav_planner::{Aggregator, OpenEnd};
 use arbornav_sim::Scenario;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -15,6 +15,15 @@ use std::path::{Path, PathBuf};
 pub enum BackupKind {
     Robust,
     Paper,
+}
+
+/// What the robust backup counts after a plan that ends without reaching the goal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OpenPlans {
+    /// The best goal-reaching plan the robot could start now (looking first only delays it).
+    BestPlan,
+    /// Nothing, as eq. (1).
+    Nothing,
 }
 
 /// A switch flag's value.
@@ -43,6 +52,12 @@ pub struct PlannerArgs {
     /// Cost of every node in the robust backup.
     #[arg(long, default_value_t = 0.1)]
     pub step_cost: f64,
+    /// What the robust backup counts after a plan that explores or clears the way without reaching the
+    /// goal: best-plan (the best goal-reaching plan the robot could start now: exploring first only delays
+    /// it) or nothing (as eq. (1): with ratings as costs a quick look then outranks any goal plan rated
+    /// risky). `--backup paper` is eq. (1) and counts nothing.
+    #[arg(long, value_enum, default_value_t = OpenPlans::BestPlan)]
+    pub open_plans: OpenPlans,
     /// Prompts: v3 (v2 and the cells not yet seen), v4 (v3, cells seen only as a whole, and the walks that
     /// would reveal them: for real models), v5 (v4 with one list of unseen cells for every role, the
     /// cells the robot stood in left out), v2 (geometry computed, rules stated exactly, exploring plans)
@@ -103,6 +118,10 @@ pub fn planner_options(args: &PlannerArgs, model: &ModelArgs) -> Result<PlannerO
             (args.step_cost, 0.0)
         }
         BackupKind::Paper => (0.0, 1.0),
+    };
+    opts.open_end = match (args.backup, args.open_plans) {
+        (BackupKind::Robust, OpenPlans::BestPlan) => OpenEnd::BestPlan,
+        (BackupKind::Robust, OpenPlans::Nothing) | (BackupKind::Paper, _) => OpenEnd::Nothing,
     };
     opts.prompts = args.prompts.parse().map_err(anyhow::Error::msg)?;
     opts.reasoning = args.reasoning == OnOff::On;

@@ -29,6 +29,7 @@ class Planner:
         aggregator: str = "sum",
         backup: str = "robust",
         step_cost: float = 0.1,
+        open_plans: str = "best_plan",
         prompts: str = "v3",
         reasoning: bool = True,
         temperature: float = 0.7,
