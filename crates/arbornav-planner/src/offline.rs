@@ -765,25 +765,39 @@ fn area_middle(belief: &SceneModel) -> Vec2 {
 
 /// One push of one of the boxes nearest the robot, then a walk towards the middle of the area (as
 /// [`walk_towards`] finds it in the belief the push leaves): how a robot shut in by a box that closes a gap
-/// gets out. The nearest boxes' pushes only ([`CLEARING_PUSHES`]; each try is a path search that fails
-/// across the whole reachable area, and a field holds hundreds of pushes), the search's candidates and
-/// [`far_pushes`]. Sorted by (time, key).
+/// gets out. Tried: the [`CLEARING_PUSHES`] nearest of the search's push candidates, and for each of the
+/// [`CLEARING_BOXES`] nearest movable boxes its pushes straight along x or y ([`straight_pushes`]): a
+/// field holds hundreds of candidates, each try is a path search that fails across the whole reachable
+/// area, and the nearest box's pushes to beside every other object would otherwise fill the budget (a box
+/// 4 m away in the gap was never tried while one 2 m away was pushed beside each of six boxes). Sorted by
+/// (time, key).
 fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
     let middle = area_middle(belief);
-    let mut nearest: Vec<(f64, Primitive)> = pushes(belief)
-        .chain(far_pushes(belief))
-        .map(|p| {
-            let d = p
-                .objects()
-                .first()
-                .and_then(|id| belief.object(id))
-                .map_or(f64::INFINITY, |o| o.footprint.distance_to_point(here));
-            (d, p)
-        })
-        .collect();
+    let distance = |p: &Primitive| {
+        p.objects()
+            .first()
+            .and_then(|id| belief.object(id))
+            .map_or(f64::INFINITY, |o| o.footprint.distance_to_point(here))
+    };
+    let mut nearest: Vec<(f64, Primitive)> = pushes(belief).map(|p| (distance(&p), p)).collect();
     nearest.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
-    let first = nearest.into_iter().take(CLEARING_PUSHES).map(|(_, p)| p);
+    nearest.truncate(CLEARING_PUSHES);
+    let mut boxes: Vec<(f64, &arbornav_core::ModelObject)> = belief
+        .objects
+        .iter()
+        .filter(|b| b.is_pushable() && (b.base_z_m - belief.robot.position_m.z).abs() <= 0.02)
+        .map(|b| (b.footprint.distance_to_point(here), b))
+        .collect();
+    boxes.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.id.cmp(&b.1.id)));
+    for (d, b) in boxes.into_iter().take(CLEARING_BOXES) {
+        nearest.extend(straight_pushes(b).map(|p| (d, p)));
+    }
+    let mut seen = BTreeSet::new();
+    let first = nearest
+        .into_iter()
+        .map(|(_, p)| p)
+        .filter(|p| seen.insert(p.key()));
     let mut out = push_then_walk(belief, first, |m| walk_towards(m, middle, 1.0, 4, allowed));
     out.sort_by(|a, b| {
         a.cost_s
@@ -820,41 +834,41 @@ fn push_then_walk(
         .collect()
 }
 
-/// Most pushes tried to clear the way towards the middle of the area while the goal is unseen.
-const CLEARING_PUSHES: usize = 16;
+/// Most of the search's push candidates tried to clear the way towards the middle of the area while the
+/// goal is unseen (nearest boxes first).
+const CLEARING_PUSHES: usize = 12;
 
-/// How far, in the box's own extents along the push, [`far_pushes`] push a box: the search's candidates
+/// Boxes, nearest first, whose [`straight_pushes`] are tried to clear the way as well.
+const CLEARING_BOXES: usize = 3;
+
+/// How far, in the box's own extents along the push, [`straight_pushes`] push a box: the search's candidates
 /// go one and two extents, which can leave a box that closed a gap in a long barrier still across its end.
-const FAR_PUSH_EXTENTS: [f64; 2] = [3.0, 4.0];
+const CLEARING_PUSH_EXTENTS: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
 
-/// Pushes of every movable box on the robot's level straight along x or y by [`FAR_PUSH_EXTENTS`] of its
-/// size (targets on the 5 cm grid): what clears a passage when the box stands in a corridor.
-fn far_pushes(belief: &SceneModel) -> impl Iterator<Item = Primitive> + '_ {
-    let level = belief.robot.position_m.z;
+/// Pushes of box `b` straight along x or y by [`CLEARING_PUSH_EXTENTS`] of its size (targets on the 5 cm
+/// grid): what clears a passage when the box stands in a gap or a corridor.
+fn straight_pushes(b: &arbornav_core::ModelObject) -> impl Iterator<Item = Primitive> + '_ {
     let snap = |v: f64| (v / arbornav_core::TARGET_GRID_M).round() * arbornav_core::TARGET_GRID_M;
-    belief
-        .objects
-        .iter()
-        .filter(move |b| b.is_pushable() && (b.base_z_m - level).abs() <= 0.02)
-        .flat_map(move |b| {
-            let c = b.center();
-            let s = b.footprint.size();
-            FAR_PUSH_EXTENTS.iter().flat_map(move |k| {
-                [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
-                    .into_iter()
-                    .map(move |(dx, dy)| {
-                        Primitive::push_to(
-                            b.id.clone(),
-                            Target::point(snap(c.x + dx * k * s.x), snap(c.y + dy * k * s.y)),
-                        )
-                    })
+    let c = b.center();
+    let s = b.footprint.size();
+    CLEARING_PUSH_EXTENTS.iter().flat_map(move |k| {
+        [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
+            .into_iter()
+            .map(move |(dx, dy)| {
+                Primitive::push_to(
+                    b.id.clone(),
+                    Target::point(snap(c.x + dx * k * s.x), snap(c.y + dy * k * s.y)),
+                )
             })
-        })
+    })
 }
 
 /// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot)
 /// that `allowed` lets through (a walk that failed from here is not tried again, and the next point
-/// serves), trying at most `tries` points, nearest first: an exploration fallback, so its cost is bounded.
+/// serves), nearest first, with at most `tries` path searches: an exploration fallback, so its cost is
+/// bounded. A banned point, or one the robot cannot stand at (refused before any path search), uses no
+/// try: near a wall every point nearest the middle can be such, and a push that opened the way was then
+/// offered no walk through it.
 fn walk_towards(
     belief: &SceneModel,
     towards: Vec2,
@@ -871,18 +885,35 @@ fn walk_towards(
             .then(a.x.total_cmp(&b.x))
             .then(a.y.total_cmp(&b.y))
     });
-    points.into_iter().take(tries).find_map(|p| {
-        let mut plan = Plan {
+    let mut left = tries;
+    for p in points {
+        if left == 0 {
+            break;
+        }
+        let plan = Plan {
             primitives: vec![Primitive::walk_to(Target::point(p.x, p.y))],
             cost_s: 0.0,
         };
         // The ban first: it costs no path search.
         if !allowed(&plan) {
-            return None;
+            continue;
         }
-        plan.cost_s = belief.check(&plan.primitives[0]).ok()?.duration_s;
-        Some(plan)
-    })
+        match belief.check(&plan.primitives[0]) {
+            Ok(e) => {
+                return Some(Plan {
+                    cost_s: e.duration_s,
+                    ..plan
+                });
+            }
+            Err(e)
+                if matches!(
+                    e.reason,
+                    FailureReason::Blocked | FailureReason::OutsideArea
+                ) => {}
+            Err(_) => left -= 1,
+        }
+    }
+    None
 }
 
 /// What the offline backend says it did, for the reasoning field: how it reached the answer, not a

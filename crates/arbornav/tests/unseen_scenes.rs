@@ -217,3 +217,29 @@ async fn a_box_in_a_long_gap_is_pushed_out_far_enough_to_walk_round() {
     }
     assert!(ok >= 9, "{ok}/10 episodes reached the goal");
 }
+
+/// The box that closes the gap need not be the nearest: in `l4-s2026-027` it stands 4 m from the robot, in
+/// the one gap of a barrier, while a box 2 m away could be pushed beside each of six others. The clearing
+/// pushes were the 12 nearest candidates, all of that nearer box, so none opened the gap and the planner
+/// gave up after three walks in every seed; now each of the three nearest boxes is also tried straight
+/// along the axes. And a walk through a gap a push has opened was not found when the points nearest the
+/// middle of the area were all banned or too close to a wall (`l4-s2026-036`: the planner gave up after
+/// two primitives); such points no longer use up the walk's tries.
+#[tokio::test]
+async fn the_box_in_the_gap_is_found_among_nearer_ones_and_the_walk_through_it_is_offered() {
+    let s = suite_scene("l4-s2026-027.toml");
+    for seed in 0..3 {
+        let (summary, executed) = run(&s, seed).await;
+        assert!(
+            summary.success,
+            "seed {seed}: {}: {executed:?}",
+            summary.end_reason
+        );
+    }
+    let (summary, executed) = run(&suite_scene("l4-s2026-036.toml"), 0).await;
+    assert!(
+        !summary.end_reason.contains("no executable plan"),
+        "{}: {executed:?}",
+        summary.end_reason
+    );
+}
