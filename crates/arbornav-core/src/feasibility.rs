@@ -769,8 +769,8 @@ impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
         })
     }
 
-    /// Checks one route of a push (one or two segments) and prices it. With `moves` false (an immovable box) only the walk to the side the first leg pushes from is
-    /// checked: the box stays where it is.
+    /// Checks one route of a push (one or two segments) and prices it. With `moves` false (an immovable
+    /// box) only the walk to the side the first leg pushes from is checked: the box stays where it is.
     fn route(
         &mut self,
         bi: usize,

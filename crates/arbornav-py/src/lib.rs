@@ -118,7 +118,8 @@ impl PyPlanner {
     #[new]
     #[pyo3(signature = (
         method = "tree", backend = "offline", *, seed = 0, k = 3, gamma = 0.9, aggregator = "sum",
-        backup = "robust", step_cost = 0.1, open_plans = "best_plan", prompts = "v3", reasoning = true, temperature = 0.7,
+        backup = "robust", step_cost = 0.1, open_plans = "best_plan", prompts = "v3", reasoning = true,
+        temperature = 0.7,
         pricing = None, price_as = None, base_url = None, model = None, structured = "auto",
         timeout_secs = 120.0, max_retries = 4, max_concurrency = 8, rpm = None, tpm = None,
         cassette = None, record_cassette = None, manual_dir = PathBuf::from("manual")

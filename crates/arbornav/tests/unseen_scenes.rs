@@ -196,10 +196,11 @@ async fn a_look_may_end_in_what_has_not_been_seen() {
 }
 
 /// A gap closed by a box must be cleared far enough to walk round the box: the robot starts west of a
-/// 1.7 m thick barrier whose one gap holds a box it cannot see from the start (`tests/scenes/box-in-the-gap.toml`).
+/// 1.7 m thick barrier whose one gap holds a box it cannot see from the start
+/// (`tests/scenes/box-in-the-gap.toml`).
 /// A push of one or two box lengths (the search's candidates) leaves the box across the gap's mouth, so
 /// after meeting it the proposer found nothing and the robot walked to and fro where it had already looked
-/// (0 of 10). Now a push of three or four box lengths, then the walk out, is tried once nothing reachable
+/// (0 of 10). Now a push of up to four box lengths, then the walk out, is tried once nothing reachable
 /// would show anything new.
 #[tokio::test]
 async fn a_box_in_a_long_gap_is_pushed_out_far_enough_to_walk_round() {
