@@ -581,10 +581,8 @@ fn explore(
     if !closer.is_empty() {
         return closer;
     }
-    let around: Vec<Plan> = explore_around(belief, goal, allowed)
-        .into_iter()
-        .filter(allowed)
-        .collect();
+    let (around, cleared) = explore_around(belief, goal, allowed);
+    let around: Vec<Plan> = around.into_iter().filter(allowed).collect();
     if unseen.is_empty() || belief.robot.standing_on.is_some() {
         return around;
     }
@@ -615,7 +613,10 @@ fn explore(
             .map(|(gain, p, _)| (gain, p))
             .filter(|(_, p)| allowed(p)),
     );
-    if belief.object(goal).is_none() && rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
+    if !cleared
+        && belief.object(goal).is_none()
+        && rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS)
+    {
         // Nothing reachable shows anything new and the goal has not been seen: the rest of the area is
         // closed off, perhaps by a box in a gap. Clearing it, then walking out, may show what the walks
         // cannot (without this the robot walked to and fro where it had already looked).
@@ -691,25 +692,27 @@ fn look_closer(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> 
 }
 
 /// Walk beside the goal (a side it is not already at), or push one box out of the way first; when the goal
-/// has not been seen at all, walk towards the middle of the area. Sorted by (length, time, key).
+/// has not been seen at all, walk towards the middle of the area, or when no such walk is found, the
+/// [`clearing_plans`]. Sorted by (length, time, key); with whether the clearing plans were tried (so that
+/// [`explore`] does not try them again).
 fn explore_around(
     belief: &SceneModel,
     goal: &ObjectId,
     allowed: &dyn Fn(&Plan) -> bool,
-) -> Vec<Plan> {
+) -> (Vec<Plan>, bool) {
     let here = belief.robot.position_m.xy();
     let moves_away = |e: &arbornav_core::Effect| e.robot.position_m.xy().distance(here) > 0.3;
     let mut out: Vec<Plan> = Vec::new();
     if belief.object(goal).is_none() {
         if belief.robot.standing_on.is_some() {
-            return out;
+            return (out, false);
         }
         out.extend(walk_towards(belief, area_middle(belief), 1.0, 24, allowed));
         if out.is_empty() {
             // Nothing towards the middle can be reached: a box may close the way there (a gap in a barrier).
-            out = clearing_plans(belief, allowed);
+            return (clearing_plans(belief, allowed), true);
         }
-        return out;
+        return (out, false);
     }
     let walks: Vec<Primitive> = Side::ALL
         .iter()
@@ -754,7 +757,7 @@ fn explore_around(
         // Nothing beside the goal is reachable: get as close to it as the belief allows (nearest first).
         out.extend(walk_towards(belief, g.center(), 0.5, 30, allowed));
     }
-    out
+    (out, false)
 }
 
 /// The centre of the area's corners: where a robot that has not seen the goal walks towards.
