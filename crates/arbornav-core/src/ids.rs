@@ -40,15 +40,3 @@ impl From<String> for ObjectId {
         Self(s)
     }
 }
-
-/// Identifies a node of a primitive tree. Unique within one tree for its whole life (never reused after
-/// pruning), so that an id an LLM saw in a prompt still means the same node when its answer comes back.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct NodeId(pub u32);
-
-impl fmt::Display for NodeId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "n{}", self.0)
-    }
-}

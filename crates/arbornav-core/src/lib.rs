@@ -41,7 +41,7 @@ mod search;
 pub mod seed;
 mod task;
 
-pub use env::{BodySnapshot, Environment, WorldSnapshot};
+pub use env::Environment;
 pub use feasibility::{
     BESIDE_MARGIN_M, CLIMB_DURATION_S, Effect, Infeasible, ModelObject, NOISE_OVERLAP_M,
     PUSH_ATTEMPT_S, PUSH_GAP_M, SceneModel, WALK_CELL_M, compass,
@@ -50,7 +50,7 @@ pub use geometry::{
     Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, half_extent_along,
     point_in_polygon, wrap_angle,
 };
-pub use ids::{NodeId, ObjectId};
+pub use ids::ObjectId;
 pub use object::{COLOUR_NAMES, Movability, ObjectKind, PerceivedObject, colour_rgb, parse_colour};
 pub use observation::{Observation, RobotState};
 pub use outcome::{FailureReason, SkillOutcome};

@@ -47,6 +47,9 @@
 //!   program (tokio timers, no network).
 //! - `http` (default): the OpenAI-compatible backend (reqwest, tokio). Without it the crate has no network
 //!   code and still offers the trait, validation, tokens, pricing, the ledger and replay.
+//! - `tokens` (default, implied by `manual` and `http`): local token counting with tiktoken. Without it
+//!   (`default-features = false`) the crate is the message types, the trait, validation, pricing, the
+//!   ledger and replay: what a crate that only reads recordings needs (`arbornav-trace`).
 
 mod cassette;
 mod error;
@@ -54,6 +57,7 @@ mod ledger;
 mod model;
 mod pricing;
 mod schema;
+#[cfg(feature = "tokens")]
 mod tokens;
 
 pub use cassette::{
@@ -68,6 +72,7 @@ pub use model::{
 };
 pub use pricing::{DEFAULT_PRICING_MODEL, DEFAULT_PRICING_TOML, ModelPrice, Pricing};
 pub use schema::{extract_json, validate as validate_json};
+#[cfg(feature = "tokens")]
 pub use tokens::{count_chat_tokens, count_tokens, counted_usage, tokenizer_name};
 
 #[cfg(feature = "manual")]

@@ -1,7 +1,7 @@
 //! The crate's error type.
 
-use crate::events::RoleStats;
-use arbornav_core::NodeId;
+use arbornav_trace::NodeId;
+use arbornav_trace::RoleStats;
 use std::collections::BTreeMap;
 
 /// What can go wrong building a planner or editing a tree.

@@ -5,9 +5,10 @@
 //! whole contract between the planner and a model: a backend that answers from it alone cannot cheat.
 
 use arbornav_core::{
-    FailureReason, Movability, NodeId, ObjectId, ObjectKind, Observation, PerceivedObject,
-    Primitive, Rect, RobotSpec, RobotState, SceneModel, Side, Target, TaskSpec, Vec2, Vec3,
+    FailureReason, Movability, ObjectId, ObjectKind, Observation, PerceivedObject, Primitive, Rect,
+    RobotSpec, RobotState, SceneModel, Side, Target, TaskSpec, Vec2, Vec3,
 };
+use arbornav_trace::NodeId;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

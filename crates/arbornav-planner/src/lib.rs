@@ -11,11 +11,12 @@
 //! [`arbornav_llm::ChatModel`] (a remote model, a replay, or the embedded [`OfflineModel`], a symbolic
 //! stand-in that answers every prompt from its facts block). It depends on no physics engine and no HTTP
 //! client. Every event of an episode (observations, tree snapshots, LLM calls, primitives, outcomes) streams
-//! into an [`EventSink`].
+//! into an [`EventSink`] (the types of `arbornav-trace`, re-exported here). The planner never reads ground
+//! truth: a simulator's snapshots and motion join the stream through `arbornav_trace::witness`.
 //!
 //! ```
-//! use arbornav_core::{NodeId, Primitive, Side, Target};
-//! use arbornav_planner::{Aggregator, BackupParams, PrimitiveTree};
+//! use arbornav_core::{Primitive, Side, Target};
+//! use arbornav_planner::{Aggregator, BackupParams, NodeId, PrimitiveTree};
 //!
 //! // Two proposals sharing their first step merge into one branch.
 //! let push = Primitive::push_to("red_box", Target::beside("platform", Side::West));
@@ -37,7 +38,6 @@
 //! `examples/custom_environment.rs` for a complete embedding with an environment written from scratch.
 
 mod error;
-mod events;
 mod facts;
 mod looks;
 mod offline;
@@ -46,7 +46,12 @@ mod roles;
 mod tree;
 
 pub use error::{PlannerError, Spent};
-pub use events::*;
+// The trace is the planner's output: its types are re-exported so that an embedder needs one import.
+pub use arbornav_trace::{
+    AdvisorDecision, ArboristEdit, Branch, Cognition, EpisodeEvent, EpisodeSummary, EventSink,
+    LlmCallRecord, LogLevel, Method, NodeId, NodeSnapshot, NodeStatus, NullSink, RoleStats,
+    TimedEvent, TreeSnapshot, VecSink,
+};
 pub use facts::{
     AdvisorFacts, ArboristFacts, CellRule, DerivedFacts, EvaluatorFacts, FailedFact, GapFact,
     LastStep, LookFact, NodeFact, ObjectFacts, ProposerFacts, RobotFacts, SceneFacts,

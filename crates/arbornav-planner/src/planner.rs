@@ -5,10 +5,6 @@
 //! The methods differ only in the decisions marked in parentheses, see [`Method`].
 
 use crate::PlannerError;
-use crate::events::{
-    AdvisorDecision, ArboristEdit, Cognition, EpisodeEvent, EpisodeSummary, EventSink,
-    LlmCallRecord, LogLevel, Method, RoleStats, TimedEvent,
-};
 use crate::facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, LastStep, NodeFact, ProposerFacts,
     SceneFacts, skill_library,
@@ -19,10 +15,15 @@ use crate::roles::{
 };
 use crate::tree::{Aggregator, BackupParams, PrimitiveTree};
 use arbornav_core::{
-    Environment, FailureReason, Movability, NodeId, ObjectId, Observation, Primitive, SkillKind,
-    SkillOutcome, TaskSpec, WorldSnapshot,
+    Environment, FailureReason, Movability, ObjectId, Observation, Primitive, SkillKind,
+    SkillOutcome, TaskSpec,
 };
 use arbornav_llm::{ChatModel, ChatRequest, ChatResponse, CostLedger, LlmError, Message, Pricing};
+use arbornav_trace::NodeId;
+use arbornav_trace::{
+    AdvisorDecision, ArboristEdit, Cognition, EpisodeEvent, EpisodeSummary, EventSink,
+    LlmCallRecord, LogLevel, Method, RoleStats, TimedEvent,
+};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -549,10 +550,9 @@ impl Episode<'_, '_> {
             self.time_s = obs.time_s;
         }
         self.poses.push((obs.robot.position_m, obs.robot.yaw_rad));
-        let world = env.snapshot();
         self.emit(EpisodeEvent::Observed {
             observation: obs.clone(),
-            world,
+            world: None,
         });
         self.obs = Some(obs);
     }
@@ -741,36 +741,10 @@ impl Episode<'_, '_> {
             .and_then(|n| n.primitive.clone())
             .ok_or(PlannerError::UnknownNode(id))?;
         let from = self.tree.current();
-        let started_s = self.time_s;
         let outcome = env.execute(&primitive);
-        let motion = env.take_motion();
         self.executed += 1;
         if outcome.duration_s.is_finite() && outcome.duration_s > 0.0 {
             self.time_s += outcome.duration_s;
-        }
-        if !motion.is_empty() {
-            let sampled = motion.len();
-            let frames = frames_within(motion, started_s, self.time_s);
-            let kept = frames.len();
-            if kept > 0 {
-                let step = self.executed;
-                self.sink.on_event(&TimedEvent {
-                    time_s: started_s,
-                    event: EpisodeEvent::Motion { step, frames },
-                });
-            }
-            if kept < sampled {
-                self.log(
-                    LogLevel::Warning,
-                    format!(
-                        "step {}: {} of {sampled} motion frame(s) dropped (time not finite, not \
-                         increasing, or outside {started_s:.3}-{:.3} s)",
-                        self.executed,
-                        sampled - kept,
-                        self.time_s
-                    ),
-                );
-            }
         }
         if let Primitive::PushTo { object, .. } = &primitive {
             match outcome.failure {
@@ -795,7 +769,6 @@ impl Episode<'_, '_> {
             }
         }
         self.tree.backup(&self.planner.config.backup);
-        let world = env.snapshot();
         let step = self.executed;
         self.last = Some(LastStep {
             p: primitive.clone(),
@@ -807,30 +780,12 @@ impl Episode<'_, '_> {
             node: Some(id),
             primitive,
             outcome: outcome.clone(),
-            world,
+            world: None,
         });
         let reason = format!("executed {id}");
         self.snapshot(&reason);
         Ok(outcome)
     }
-}
-
-/// Frames whose simulated time lies within `[start_s, end_s]` (a microsecond of rounding allowed, then
-/// clamped), strictly increasing, in their order; the others are dropped.
-fn frames_within(frames: Vec<WorldSnapshot>, start_s: f64, end_s: f64) -> Vec<WorldSnapshot> {
-    const SLACK_S: f64 = 1e-6;
-    let mut kept: Vec<WorldSnapshot> = Vec::with_capacity(frames.len());
-    for mut f in frames {
-        if !f.time_s.is_finite() || f.time_s < start_s - SLACK_S || f.time_s > end_s + SLACK_S {
-            continue;
-        }
-        f.time_s = f.time_s.clamp(start_s, end_s);
-        if kept.last().is_some_and(|last| f.time_s <= last.time_s) {
-            continue;
-        }
-        kept.push(f);
-    }
-    kept
 }
 
 fn empty_observation() -> Observation {

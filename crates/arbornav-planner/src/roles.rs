@@ -5,10 +5,11 @@
 //! facts before it touches the tree: unknown node ids, unknown objects, skills outside the library, targets
 //! outside the area and non-finite or out-of-range numbers are rejected with a reason.
 
-use crate::events::{ArboristEdit, Branch, Cognition};
 use crate::facts::SceneFacts;
 use crate::tree::PrimitiveTree;
-use arbornav_core::{NodeId, ObjectId, Primitive, SkillKind};
+use arbornav_core::{ObjectId, Primitive, SkillKind};
+use arbornav_trace::NodeId;
+use arbornav_trace::{ArboristEdit, Branch, Cognition};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};

@@ -5,8 +5,9 @@
 //! every rule can be checked by hand-computed tests.
 
 use crate::PlannerError;
-use crate::events::{NodeSnapshot, NodeStatus, TreeSnapshot};
-use arbornav_core::{NodeId, ObjectId, Primitive};
+use arbornav_core::{ObjectId, Primitive};
+use arbornav_trace::NodeId;
+use arbornav_trace::{NodeSnapshot, NodeStatus, TreeSnapshot};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

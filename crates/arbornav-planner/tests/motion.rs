@@ -1,13 +1,16 @@
-//! The motion of a physics executor in the event stream: `Environment::take_motion` frames become one
-//! `Motion` event per executed primitive, just before its `Executed` event, stamped with the primitive's
-//! start; frames outside the primitive's span or out of order are dropped with a warning.
+//! The motion of a physics executor in the event stream: `GroundTruth::take_motion` frames become, through
+//! `arbornav_trace::witness` around the planner, one `Motion` event per executed primitive, just before its `Executed`
+//! event, stamped with the primitive's start; frames outside the primitive's span or out of order are
+//! dropped with a warning. The planner itself never sees them.
 
 #![allow(clippy::unwrap_used)]
 
 mod common;
 
-use arbornav_core::{Environment, Observation, Primitive, SkillOutcome, TaskSpec, WorldSnapshot};
+use arbornav_core::{Environment, Observation, Primitive, SkillOutcome, TaskSpec};
 use arbornav_planner::{EpisodeEvent, LogLevel, Method, OfflineModel, Planner, VecSink};
+use arbornav_trace::WorldSnapshot;
+use arbornav_trace::{GroundTruth, witness};
 use std::sync::Arc;
 
 /// The small perfect-controller world, with frames sampled at `hz` over each primitive's duration, as a
@@ -15,13 +18,14 @@ use std::sync::Arc;
 struct MotionEnv {
     inner: common::ModelEnv,
     clock_s: f64,
-    hz: f64,
+    /// Frames per second; `None`: none at all (a perfect controller).
+    hz: Option<f64>,
     bad: bool,
     frames: Vec<WorldSnapshot>,
 }
 
 impl MotionEnv {
-    fn new(inner: common::ModelEnv, hz: f64, bad: bool) -> Self {
+    fn new(inner: common::ModelEnv, hz: Option<f64>, bad: bool) -> Self {
         Self {
             inner,
             clock_s: 0.0,
@@ -53,10 +57,11 @@ impl Environment for MotionEnv {
         let start = self.clock_s;
         let outcome = self.inner.execute(primitive);
         self.clock_s += outcome.duration_s;
-        let n = (outcome.duration_s * self.hz).floor() as usize;
-        self.frames = (0..=n)
-            .map(|k| self.frame(start + k as f64 / self.hz))
-            .collect();
+        let Some(hz) = self.hz else {
+            return outcome;
+        };
+        let n = (outcome.duration_s * hz).floor() as usize;
+        self.frames = (0..=n).map(|k| self.frame(start + k as f64 / hz)).collect();
         if self.bad {
             let mut late = self.frame(self.clock_s + 1.0);
             late.time_s = self.clock_s + 1.0;
@@ -70,27 +75,34 @@ impl Environment for MotionEnv {
     fn goal_reached(&self) -> bool {
         self.inner.goal_reached()
     }
+}
+
+impl GroundTruth for MotionEnv {
+    fn snapshot(&self) -> Option<WorldSnapshot> {
+        None
+    }
     fn take_motion(&mut self) -> Vec<WorldSnapshot> {
         std::mem::take(&mut self.frames)
     }
 }
 
-async fn episode(env: &mut dyn Environment) -> VecSink {
+async fn episode(sim: &mut MotionEnv) -> VecSink {
     let planner = Planner::builder()
         .method(Method::Tree)
         .model(Arc::new(OfflineModel::new()))
         .seed(1)
         .build()
         .unwrap();
-    let mut sink = VecSink::default();
-    let summary = planner.run_episode(env, &mut sink).await.unwrap();
+    let mut events = VecSink::default();
+    let (mut env, mut sink) = witness(sim, &mut events);
+    let summary = planner.run_episode(&mut env, &mut sink).await.unwrap();
     assert!(summary.success, "{}", summary.end_reason);
-    sink
+    events
 }
 
 #[tokio::test]
 async fn every_primitive_with_frames_gets_a_motion_event_before_its_executed_event() {
-    let mut env = MotionEnv::new(common::s1(), 50.0, false);
+    let mut env = MotionEnv::new(common::s1(), Some(50.0), false);
     let sink = episode(&mut env).await;
     let events = &sink.0;
     let mut checked = 0;
@@ -134,7 +146,7 @@ async fn every_primitive_with_frames_gets_a_motion_event_before_its_executed_eve
 
 #[tokio::test]
 async fn frames_out_of_span_or_order_are_dropped_with_a_warning() {
-    let mut env = MotionEnv::new(common::s1(), 50.0, true);
+    let mut env = MotionEnv::new(common::s1(), Some(50.0), true);
     let sink = episode(&mut env).await;
     let mut motions = 0;
     for (i, e) in sink.0.iter().enumerate() {
@@ -166,7 +178,7 @@ async fn frames_out_of_span_or_order_are_dropped_with_a_warning() {
 
 #[tokio::test]
 async fn an_environment_without_motion_emits_no_motion_event() {
-    let mut env = common::s1();
+    let mut env = MotionEnv::new(common::s1(), None, false);
     let sink = episode(&mut env).await;
     assert!(
         !sink

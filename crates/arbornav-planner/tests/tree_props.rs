@@ -2,8 +2,9 @@
 
 #![allow(clippy::unwrap_used)]
 
-use arbornav_core::{NodeId, Primitive, Side, Target};
+use arbornav_core::{Primitive, Side, Target};
 use arbornav_planner::{Aggregator, BackupParams, NodeStatus, OpenEnd, PrimitiveTree};
+use arbornav_trace::NodeId;
 use proptest::prelude::*;
 use std::collections::BTreeSet;
 

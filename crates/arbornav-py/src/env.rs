@@ -6,10 +6,8 @@
 //! [`Environment::fault`], and the planner ends the episode as a failure with its message.
 
 use crate::convert::{to_vocabulary, vocabulary};
-use arbornav_core::{
-    Environment, FailureReason, Observation, Primitive, RobotState, SkillOutcome, TaskSpec, Vec3,
-    WorldSnapshot,
-};
+use arbornav_core::{Environment, FailureReason, Observation, Primitive, RobotState, SkillOutcome, TaskSpec, Vec3};
+use arbornav_trace::{GroundTruth, WorldSnapshot};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -181,6 +179,12 @@ impl Environment for PyEnvironment {
         })
     }
 
+    fn fault(&self) -> Option<String> {
+        self.fault.borrow().clone()
+    }
+}
+
+impl GroundTruth for PyEnvironment {
     fn snapshot(&self) -> Option<WorldSnapshot> {
         if !self.has_snapshot || self.failed() {
             return None;
@@ -234,9 +238,5 @@ impl Environment for PyEnvironment {
                 }
             }
         })
-    }
-
-    fn fault(&self) -> Option<String> {
-        self.fault.borrow().clone()
     }
 }

@@ -22,6 +22,7 @@ use arbornav::options::{
 use arbornav::results::EpisodeLine;
 use arbornav::{EpisodeRun, Executor, ExecutorKind, PlannerOptions};
 use arbornav_core::Environment;
+use arbornav_trace::GroundTruth;
 use arbornav_llm::ChatModel;
 use arbornav_planner::{EpisodeEvent, Method, VecSink};
 use arbornav_sim::{PerfectEnv, Scenario};

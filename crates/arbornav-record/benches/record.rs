@@ -8,8 +8,8 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use arbornav_planner::{EpisodeEvent, EventSink};
 use arbornav_record::{McapRecorder, read_episode};
+use arbornav_trace::{EpisodeEvent, EventSink};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::time::Duration;
 

@@ -1,7 +1,7 @@
 //! Simulated seconds to MCAP log times, the one rule shared by the recorder and
 //! [`crate::expected_message_counts`].
 
-use arbornav_core::WorldSnapshot;
+use arbornav_trace::WorldSnapshot;
 
 /// Seconds → nanoseconds; non-finite or negative times give 0.
 pub(crate) fn to_ns(time_s: f64) -> u64 {

@@ -3,7 +3,7 @@
 //! Records arbornav episodes as [MCAP](https://mcap.dev) files that [Foxglove](https://foxglove.dev) opens
 //! directly, and reads them back for `arbornav replay`.
 //!
-//! An [`McapRecorder`] is an [`arbornav_planner::EventSink`]: hand it to the planner and every event of the
+//! An [`McapRecorder`] is an [`arbornav_trace::EventSink`]: hand it to the planner and every event of the
 //! episode lands in one file — the ground-truth 3D scene (`/scene`, `/tf`, `/robot/pose`), the robot's
 //! beliefs (`/beliefs`, `/beliefs/json`), the primitive tree (`/tree`), every language-model call (`/llm`),
 //! the executed primitives (`/primitives`), the motion of a physics executor frame by frame (`/motion`, with
@@ -18,7 +18,7 @@
 //!
 //! ```
 //! use arbornav_llm::BackendInfo;
-//! use arbornav_planner::{EpisodeEvent, EventSink, LogLevel, Method, TimedEvent};
+//! use arbornav_trace::{EpisodeEvent, EventSink, LogLevel, Method, TimedEvent};
 //! use arbornav_record::{McapRecorder, RecordingMeta, read_episode};
 //!
 //! let path = std::env::temp_dir().join(format!("arbornav-record-doctest-{}.mcap", std::process::id()));

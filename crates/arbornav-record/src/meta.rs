@@ -1,7 +1,7 @@
 //! What a recording says about itself: the file's `arbornav` metadata record and the scenario attachment.
 
 use arbornav_llm::BackendInfo;
-use arbornav_planner::Method;
+use arbornav_trace::Method;
 use std::collections::BTreeMap;
 
 /// Name of the MCAP metadata record that describes the episode.
@@ -34,7 +34,7 @@ pub struct RecordingMeta {
     pub scenario_file_name: Option<String>,
     /// Text of the scenario file, stored as an attachment so that the recording can be replayed alone.
     pub scenario_text: Option<String>,
-    /// The planner's configuration as JSON (`arbornav_planner::PlannerConfig`), so that a replay can rebuild
+    /// The planner's configuration as JSON (`arbornav_trace::PlannerConfig`), so that a replay can rebuild
     /// the same planner.
     pub planner_config: Option<String>,
     /// Which executor ran the primitives: `perfect` (the perfect controller) or `physics` (the skill

@@ -9,7 +9,7 @@ use crate::scene::{RobotPose, beliefs_update, robot_pose, scene_update, timestam
 use crate::timeline::{describe_event, level_of};
 use crate::topics::*;
 use arbornav_core::TaskSpec;
-use arbornav_planner::{EpisodeEvent, EventSink, LogLevel, TimedEvent};
+use arbornav_trace::{EpisodeEvent, EventSink, LogLevel, TimedEvent};
 use foxglove::messages::{FrameTransforms, Log, PoseInFrame, SceneUpdate, log};
 use foxglove::{
     Channel, ChannelBuilder, Context, FoxgloveError, McapAttachment, McapCompression,
@@ -359,7 +359,7 @@ impl Open {
         &mut self,
         start_s: f64,
         step: u32,
-        frame: &arbornav_core::WorldSnapshot,
+        frame: &arbornav_trace::WorldSnapshot,
         ns: u64,
     ) {
         let body = serde_json::to_vec(&serde_json::json!({
@@ -402,7 +402,7 @@ impl Open {
 
     fn scene(
         &mut self,
-        world: Option<&arbornav_core::WorldSnapshot>,
+        world: Option<&arbornav_trace::WorldSnapshot>,
         robot: Option<RobotPose>,
         ns: u64,
     ) {

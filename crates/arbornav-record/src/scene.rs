@@ -3,9 +3,8 @@
 //! Every scene message is complete (it deletes all entities, then redraws), so that Foxglove shows the
 //! right scene after a seek, which only replays the latest message of a topic.
 
-use arbornav_core::{
-    Movability, ObjectKind, Observation, RobotSpec, TaskSpec, Vec3, WorldSnapshot, colour_rgb,
-};
+use arbornav_core::{Movability, ObjectKind, Observation, RobotSpec, TaskSpec, Vec3, colour_rgb};
+use arbornav_trace::WorldSnapshot;
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, FrameTransform, FrameTransforms, KeyValuePair,
     LinePrimitive, Point3, Pose, PoseInFrame, Quaternion, SceneEntity, SceneEntityDeletion,

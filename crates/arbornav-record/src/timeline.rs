@@ -1,6 +1,6 @@
 //! One readable line per event: the recorder's `/log` timeline and `arbornav replay`'s printout.
 
-use arbornav_planner::{Cognition, EpisodeEvent, LogLevel, TimedEvent};
+use arbornav_trace::{Cognition, EpisodeEvent, LogLevel, TimedEvent};
 
 /// How important a timeline line is.
 pub(crate) fn level_of(event: &EpisodeEvent) -> LogLevel {

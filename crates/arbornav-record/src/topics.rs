@@ -613,9 +613,9 @@ fn summary() -> Body {
 /// How many messages the recorder writes on each topic for a trace: the rules of `docs/recording.md` as
 /// code, so that an independent reader's counts can be checked against the episode's trace.
 pub fn expected_message_counts(
-    trace: &[arbornav_planner::TimedEvent],
+    trace: &[arbornav_trace::TimedEvent],
 ) -> std::collections::BTreeMap<String, u64> {
-    use arbornav_planner::EpisodeEvent;
+    use arbornav_trace::EpisodeEvent;
     let mut c: std::collections::BTreeMap<String, u64> = std::collections::BTreeMap::new();
     let mut add = |topic: &str, n: u64| {
         if n > 0 {

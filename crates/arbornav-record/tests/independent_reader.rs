@@ -8,8 +8,8 @@
 
 mod common;
 
-use arbornav_planner::EventSink;
 use arbornav_record::McapRecorder;
+use arbornav_trace::EventSink;
 use common::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -58,7 +58,7 @@ fn run_checker(python: &Path, args: &[&std::ffi::OsStr]) -> (bool, String) {
     (out.status.success(), text)
 }
 
-fn write_expectation(path: &Path, trace: &[arbornav_planner::TimedEvent], truncated: bool) {
+fn write_expectation(path: &Path, trace: &[arbornav_trace::TimedEvent], truncated: bool) {
     let expect = serde_json::json!({
         "topics": expected_counts(trace),
         "metadata": {"arbornav": {

@@ -5,8 +5,8 @@
 
 mod common;
 
-use arbornav_planner::{EventSink, TimedEvent};
 use arbornav_record::{Integrity, McapRecorder, RecordError, read_episode, read_episode_bytes};
+use arbornav_trace::{EventSink, TimedEvent};
 use common::*;
 
 const MAGIC_LEN: usize = 8;

@@ -4,8 +4,8 @@
 
 mod common;
 
-use arbornav_planner::{EpisodeEvent, EventSink, LogLevel, TimedEvent};
 use arbornav_record::{McapRecorder, RecordError, read_episode, read_episode_bytes};
+use arbornav_trace::{EpisodeEvent, EventSink, LogLevel, TimedEvent};
 use common::*;
 use foxglove::messages::SceneUpdate;
 use prost::Message as _;

@@ -11,8 +11,9 @@ use crate::world::World;
 use arbornav_core::{
     Environment, FailureReason, Infeasible, ModelObject, Movability, ObjectId, ObjectKind,
     Observation, Primitive, SceneModel, SearchBudget, SearchLimits, SearchResult, SearchStop,
-    SkillOutcome, TaskSpec, WorldSnapshot, shortest_plans_within,
+    SkillOutcome, TaskSpec, shortest_plans_within,
 };
+use arbornav_trace::{GroundTruth, WorldSnapshot};
 
 /// The perfect-controller environment: ground truth in a Rapier [`World`], egocentric [`Perception`], and
 /// feasibility from [`SceneModel`] on ground truth.
@@ -233,7 +234,9 @@ impl Environment for PerfectEnv {
     fn goal_reached(&self) -> bool {
         self.world.robot().standing_on.as_ref() == Some(&self.task.goal_object)
     }
+}
 
+impl GroundTruth for PerfectEnv {
     fn snapshot(&self) -> Option<WorldSnapshot> {
         Some(self.world.snapshot(self.time_s))
     }

@@ -9,9 +9,8 @@
 
 use crate::locomotion::{Locomotion, StepReport, VelocityCommand};
 use crate::scenario::{ObjectSpec, Scenario};
-use arbornav_core::{
-    BodySnapshot, ObjectId, ObjectKind, Rect, RobotState, Vec2, Vec3, WorldSnapshot, wrap_angle,
-};
+use arbornav_core::{ObjectId, ObjectKind, Rect, RobotState, Vec2, Vec3, wrap_angle};
+use arbornav_trace::{BodySnapshot, WorldSnapshot};
 use rapier3d::control::{
     CharacterAutostep, CharacterCollision, CharacterLength, KinematicCharacterController,
 };

@@ -5,6 +5,7 @@
 
 use arbornav_core::{Environment, FailureReason, ObjectId, Primitive, Side, Target, Vec3};
 use arbornav_sim::{PerfectEnv, Scenario};
+use arbornav_trace::GroundTruth;
 
 fn id(s: &str) -> ObjectId {
     ObjectId::new(s)

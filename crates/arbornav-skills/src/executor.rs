@@ -22,10 +22,10 @@ use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::half_extent_along;
 use arbornav_core::{
     Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
-    Primitive, Rect, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, WorldSnapshot,
-    point_in_polygon,
+    Primitive, Rect, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, point_in_polygon,
 };
 use arbornav_sim::{Locomotion, Perception, Scenario, VelocityCommand, World};
+use arbornav_trace::{GroundTruth, WorldSnapshot};
 use std::sync::Arc;
 
 /// Limits of the physics executor's skill monitoring.
@@ -1124,7 +1124,9 @@ impl Environment for PhysicsEnv {
     fn goal_reached(&self) -> bool {
         self.world.robot().standing_on.as_ref() == Some(&self.task.goal_object)
     }
+}
 
+impl GroundTruth for PhysicsEnv {
     fn snapshot(&self) -> Option<WorldSnapshot> {
         Some(self.world.snapshot(self.time_s))
     }

@@ -12,11 +12,13 @@
 //! - [`Policy`] / [`PolicySet`]: an ONNX graph and its JSON sidecar (`docs/policies.md`), checked at load
 //!   time; [`PolicySet::builtin`] loads the committed `policies/`, built into the binary (or the folder
 //!   named by `ARBORNAV_POLICIES`).
-//! - [`PhysicsEnv`]: the physics executor, an [`arbornav_core::Environment`] like the perfect controller,
+//! - [`PhysicsEnv`]: the physics executor, an [`arbornav_core::Environment`] (and an
+//!   [`arbornav_trace::GroundTruth`] for recordings) like the perfect controller,
 //!   whose primitives are run closed loop by the policies and fail for physical reasons (`docs/robot.md`).
 //!
 //! ```
 //! use arbornav_core::{Environment, FailureReason, Primitive, Target};
+//! use arbornav_trace::GroundTruth;
 //! use arbornav_sim::Scenario;
 //! use arbornav_skills::{PhysicsEnv, PolicySet};
 //!

@@ -5,6 +5,7 @@ use arbornav_core::{Environment, FailureReason, Primitive, SkillOutcome, Target}
 use arbornav_planner::{EpisodeEvent, Method, OfflineModel, Planner, VecSink};
 use arbornav_sim::Scenario;
 use arbornav_skills::{PhysicsEnv, PolicySet};
+use arbornav_trace::witness;
 use std::sync::Arc;
 
 fn policies() -> Arc<PolicySet> {
@@ -20,14 +21,16 @@ async fn full_method(name: &str, seed: u64) -> (bool, Vec<(Primitive, SkillOutco
         .seed(seed)
         .build()
         .expect("planner");
-    let mut sink = VecSink::default();
+    let mut events = VecSink::default();
+    // The planner never sees ground truth: the witness adds the executor's motion to its events.
+    let (mut witnessed, mut sink) = witness(&mut env, &mut events);
     let summary = planner
-        .run_episode(&mut env, &mut sink)
+        .run_episode(&mut witnessed, &mut sink)
         .await
         .expect("episode runs");
     let mut executed = Vec::new();
     let mut frames = 0;
-    for e in &sink.0 {
+    for e in &events.0 {
         match &e.event {
             EpisodeEvent::Executed {
                 primitive, outcome, ..

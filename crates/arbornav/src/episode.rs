@@ -2,7 +2,6 @@
 //! learned skills), a planner, an optional recording.
 
 use anyhow::{Context, Result};
-use arbornav_core::Environment;
 use arbornav_llm::{BackendInfo, ChatModel, CostLedger, Pricing};
 use arbornav_planner::{
     Aggregator, BackupParams, EpisodeSummary, EventSink, Method, NullSink, OpenEnd, Planner,
@@ -11,6 +10,7 @@ use arbornav_planner::{
 use arbornav_record::{McapRecorder, RecordingMeta};
 use arbornav_sim::{PerfectEnv, Scenario};
 use arbornav_skills::{PhysicsEnv, PolicySet};
+use arbornav_trace::{Simulation, witness};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
@@ -116,7 +116,7 @@ impl Executor {
     }
 
     /// A fresh environment for one episode of `scenario` with `seed`.
-    pub fn environment(&self, scenario: &Scenario, seed: u64) -> Box<dyn Environment + Send> {
+    pub fn environment(&self, scenario: &Scenario, seed: u64) -> Box<dyn Simulation + Send> {
         match self {
             Executor::Perfect => Box::new(PerfectEnv::new(scenario, seed)),
             Executor::Physics(policies) => {
@@ -237,7 +237,7 @@ impl PlannerOptions {
 /// and, for physics, the digests of the policies that ran the skills).
 pub struct EpisodeRun {
     planner: Planner,
-    env: Box<dyn Environment + Send>,
+    env: Box<dyn Simulation + Send>,
     meta: RecordingMeta,
 }
 
@@ -265,7 +265,7 @@ impl EpisodeRun {
     /// `method` and `seed`; its recording names the task as its scenario and `executor` as its executor,
     /// and carries no scenario file.
     pub fn with_environment(
-        env: Box<dyn Environment + Send>,
+        env: Box<dyn Simulation + Send>,
         method: Method,
         seed: u64,
         model: Arc<dyn ChatModel>,
@@ -300,7 +300,7 @@ impl EpisodeRun {
         mut self,
         sink: &mut dyn EventSink,
     ) -> Result<EpisodeSummary, arbornav_planner::PlannerError> {
-        self.planner.run_episode(self.env.as_mut(), sink).await
+        run_witnessed(&self.planner, self.env.as_mut(), sink).await
     }
 
     /// Runs the episode, recording it to `mcap` when given (a stale file at that path, left by an
@@ -328,6 +328,17 @@ impl EpisodeRun {
             }
         }
     }
+}
+
+/// Runs `planner` on `sim`, with the simulation's ground truth (world snapshots, motion) added to the
+/// events `sink` receives by a [`witness`](arbornav_trace::witness): the planner itself sees only observations and outcomes.
+pub async fn run_witnessed(
+    planner: &Planner,
+    sim: &mut (dyn Simulation + Send),
+    sink: &mut dyn EventSink,
+) -> Result<EpisodeSummary, arbornav_planner::PlannerError> {
+    let (mut env, mut sink) = witness(sim, sink);
+    planner.run_episode(&mut env, &mut sink).await
 }
 
 /// Hands every event to two sinks, in order.

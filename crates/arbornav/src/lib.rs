@@ -8,6 +8,7 @@
 //! | [`core`] | shared vocabulary: primitives, observations, the `Environment` trait, feasibility, search |
 //! | [`sim`] | scenario files, the Rapier world, perception, the perfect-controller environment |
 //! | [`planner`] | the primitive tree, the LLM roles, the five methods, the offline backend |
+//! | [`trace`] | an episode's events and summary, the sinks, ground truth and the `witness` that adds it |
 //! | [`llm`] | the `ChatModel` trait, the OpenAI-compatible client, pricing, cassettes |
 //! | [`record`] | MCAP recording for Foxglove and reading recordings back |
 //! | [`skills`] | the learned skill policies (ONNX) and the physics executor `PhysicsEnv` |
@@ -43,11 +44,12 @@ pub use arbornav_planner as planner;
 pub use arbornav_record as record;
 pub use arbornav_sim as sim;
 pub use arbornav_skills as skills;
+pub use arbornav_trace as trace;
 
 pub use bench::{BenchConfig, BenchOutcome, Ending, Progress, Totals, run_benchmark};
 pub use episode::{
     EpisodeRun, Executor, ExecutorKind, PlannerOptions, optimal_length, recording_meta,
-    reference_label, run_episode,
+    reference_label, run_episode, run_witnessed,
 };
 pub use paper::{PaperRow, paper_row, paper_table1};
 pub use progress::progress_for_stdout;

@@ -249,7 +249,7 @@ pub async fn rerun_with(
         .context("the recorded planner configuration is invalid")?;
     let mut env = executor.environment(&scenario, config.seed);
     let mut sink = VecSink::default();
-    let result = planner.run_episode(env.as_mut(), &mut sink).await;
+    let result = crate::episode::run_witnessed(&planner, env.as_mut(), &mut sink).await;
     if let Some(first) = model.first_divergence() {
         // The rerun left the recorded path here; what it did after (its planner may have given up
         // for lack of answers) says nothing more.

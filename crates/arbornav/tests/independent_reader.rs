@@ -73,7 +73,10 @@ async fn official_reader_decodes_real_episodes_with_the_traced_counts() {
         .unwrap();
         let mut sink = Tee(VecSink::default(), recorder);
         let mut env = PerfectEnv::new(&scenario, 3);
-        planner.run_episode(&mut env, &mut sink).await.unwrap();
+        // As every command runs an episode: the simulation's ground truth joins the planner's events.
+        arbornav::run_witnessed(&planner, &mut env, &mut sink)
+            .await
+            .unwrap();
         sink.1.finish().unwrap();
 
         let expect = serde_json::json!({

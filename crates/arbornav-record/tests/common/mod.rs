@@ -4,16 +4,16 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use arbornav_core::{
-    BodySnapshot, FailureReason, Movability, NodeId, ObjectKind, Observation, PerceivedObject,
-    Primitive, Rect, RobotSpec, RobotState, Side, SkillOutcome, Target, TaskSpec, Vec2, Vec3,
-    WorldSnapshot,
+    FailureReason, Movability, ObjectKind, Observation, PerceivedObject, Primitive, Rect,
+    RobotSpec, RobotState, Side, SkillOutcome, Target, TaskSpec, Vec2, Vec3,
 };
 use arbornav_llm::{BackendInfo, ChatRequest, ChatResponse, Message, Usage, UsageSource};
-use arbornav_planner::{
+use arbornav_record::RecordingMeta;
+use arbornav_trace::{
     AdvisorDecision, ArboristEdit, Branch, Cognition, EpisodeEvent, EpisodeSummary, LlmCallRecord,
     LogLevel, Method, NodeSnapshot, NodeStatus, RoleStats, TimedEvent, TreeSnapshot,
 };
-use arbornav_record::RecordingMeta;
+use arbornav_trace::{BodySnapshot, NodeId, WorldSnapshot};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Duration;

@@ -3,12 +3,11 @@
 //! box's path, the robot's beliefs beside the truth, and the field of view at each primitive.
 
 use super::svg::{colour_hex, esc, num, points};
-use arbornav_core::{
-    BodySnapshot, ObjectKind, PerceivedObject, Rect, TaskSpec, Vec2, WorldSnapshot,
-};
+use arbornav_core::{ObjectKind, PerceivedObject, Rect, TaskSpec, Vec2};
 use arbornav_planner::EpisodeEvent;
 use arbornav_record::RecordedEpisode;
 use arbornav_sim::Scenario;
+use arbornav_trace::{BodySnapshot, WorldSnapshot};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 

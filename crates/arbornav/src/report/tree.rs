@@ -2,8 +2,9 @@
 //! pruned, pending), the node the robot is at, and the selected skeleton highlighted.
 
 use super::svg::{esc, num, truncate};
-use arbornav_core::{NodeId, Primitive, Target};
+use arbornav_core::{Primitive, Target};
 use arbornav_planner::{NodeStatus, TreeSnapshot};
+use arbornav_trace::NodeId;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 

@@ -1,12 +1,26 @@
-//! The trace of an episode as a stream of events, for recorders and replays.
+//! The events of an episode, the summary that ends it, and the tree snapshots and decisions they carry.
 //!
-//! This is an interface between crates (`arbornav-record` consumes it): add variants and fields (with
-//! `#[serde(default)]`), do not rename or remove them.
+//! This is an interface between crates and the schema of recordings already on disk: add variants and
+//! fields (with `#[serde(default)]`), do not rename or remove them.
 
-use arbornav_core::{NodeId, Observation, Primitive, SkillOutcome, TaskSpec, WorldSnapshot};
+use crate::WorldSnapshot;
+use arbornav_core::{Observation, Primitive, SkillOutcome, TaskSpec};
 use arbornav_llm::{BackendInfo, ChatRequest, ChatResponse};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::fmt;
+
+/// Identifies a node of a primitive tree. Unique within one tree for its whole life (never reused after
+/// pruning), so that an id an LLM saw in a prompt still means the same node when its answer comes back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct NodeId(pub u32);
+
+impl fmt::Display for NodeId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "n{}", self.0)
+    }
+}
 
 /// The five planning methods of the paper's Table 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -209,6 +223,7 @@ pub enum EpisodeEvent {
     },
     Observed {
         observation: Observation,
+        /// Ground truth at the observation, added by a [`crate::witness`] (the planner sends `None`).
         world: Option<WorldSnapshot>,
     },
     LlmCall(LlmCallRecord),
@@ -220,10 +235,11 @@ pub enum EpisodeEvent {
         reason: String,
     },
     /// The motion of the primitive about to be reported by the next `Executed` event, as ground-truth
-    /// frames sampled by a physics executor (`Environment::take_motion`). Stamped with the primitive's
-    /// start; each frame carries its own simulated time, strictly increasing and within the primitive's
-    /// time span (the planner drops frames that are not). Only emitted when the environment returned
-    /// frames: a perfect controller has none. For visualisation and recording only.
+    /// frames sampled by a physics executor ([`crate::GroundTruth::take_motion`]). Stamped with the
+    /// primitive's start; each frame carries its own simulated time, strictly increasing and within the
+    /// primitive's time span (the [`crate::witness`] that adds this event drops frames that are not).
+    /// Only emitted when the environment returned frames: a perfect controller has none. For
+    /// visualisation and recording only; the planner never sends it.
     Motion {
         /// The step of the `Executed` event that follows.
         step: u32,
@@ -234,6 +250,7 @@ pub enum EpisodeEvent {
         node: Option<NodeId>,
         primitive: Primitive,
         outcome: SkillOutcome,
+        /// Ground truth after the primitive, added by a [`crate::witness`] (the planner sends `None`).
         world: Option<WorldSnapshot>,
     },
     Log {
@@ -258,27 +275,4 @@ pub struct TimedEvent {
     /// Simulated time since the episode started, seconds.
     pub time_s: f64,
     pub event: EpisodeEvent,
-}
-
-/// Receives an episode's events in order. Called on the episode's task; keep it cheap or buffer.
-pub trait EventSink: Send + Sync {
-    fn on_event(&mut self, event: &TimedEvent);
-}
-
-/// Keeps every event in memory.
-#[derive(Default, Debug, Clone)]
-pub struct VecSink(pub Vec<TimedEvent>);
-
-impl EventSink for VecSink {
-    fn on_event(&mut self, event: &TimedEvent) {
-        self.0.push(event.clone());
-    }
-}
-
-/// Discards events.
-#[derive(Default, Debug, Clone, Copy)]
-pub struct NullSink;
-
-impl EventSink for NullSink {
-    fn on_event(&mut self, _event: &TimedEvent) {}
 }
