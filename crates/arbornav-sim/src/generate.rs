@@ -213,16 +213,15 @@ fn label_sentence(reference: &Reference, result: &arbornav_core::SearchResult) -
     }
 }
 
-/// The seed of one scene: SplitMix64 over (seed, level, index).
+/// The seed of one scene: SplitMix64's finaliser over (seed, level, index).
 fn scene_seed(seed: u64, level: u32, index: usize) -> u64 {
-    let mut z = seed
-        ^ u64::from(level).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (index as u64)
-            .wrapping_mul(0xBF58_476D_1CE4_E5B9)
-            .rotate_left(17);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    use arbornav_core::seed::{GOLDEN_GAMMA, mix64};
+    mix64(
+        seed ^ u64::from(level).wrapping_mul(GOLDEN_GAMMA)
+            ^ (index as u64)
+                .wrapping_mul(0xBF58_476D_1CE4_E5B9)
+                .rotate_left(17),
+    )
 }
 
 // ---- knobs ----------------------------------------------------------------------------------------------

@@ -561,20 +561,9 @@ impl Scenario {
     }
 }
 
+/// The compass word of a heading: the one wording of directions ([`arbornav_core::compass`]).
 fn compass(yaw_rad: f64) -> &'static str {
-    let deg = yaw_rad.to_degrees().rem_euclid(360.0);
-    const NAMES: [&str; 8] = [
-        "east",
-        "north-east",
-        "north",
-        "north-west",
-        "west",
-        "south-west",
-        "south",
-        "south-east",
-    ];
-    let i = (((deg + 22.5) / 45.0).floor() as usize) % 8;
-    NAMES.get(i).copied().unwrap_or("east")
+    arbornav_core::compass(Vec2::new(yaw_rad.cos(), yaw_rad.sin()))
 }
 
 /// 1-based line and column of a byte offset.

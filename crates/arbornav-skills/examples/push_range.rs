@@ -34,15 +34,13 @@ const CELLS: [(f64, f64, f64, f64); 15] = [
     (0.6, 0.6, 25.0, 0.6),
 ];
 
-/// A tiny deterministic generator (splitmix64), enough for trial layouts.
+/// A tiny deterministic generator (SplitMix64, `arbornav_core::seed`), enough for trial layouts.
 struct Rng(u64);
 impl Rng {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        use arbornav_core::seed::{GOLDEN_GAMMA, mix64};
+        self.0 = self.0.wrapping_add(GOLDEN_GAMMA);
+        (mix64(self.0) >> 11) as f64 / (1u64 << 53) as f64
     }
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()

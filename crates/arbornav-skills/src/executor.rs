@@ -16,8 +16,7 @@
 //! be), left the feasible area, too high (the body could not step up), or timeout. A failed primitive leaves
 //! the world as the attempt left it. The planner sees only the task and the observations.
 
-use crate::skill::{SUBSTEPS, SkillGoal, gait_steps_up};
-use crate::train::command_of_action;
+use crate::skill::{SUBSTEPS, SkillGoal, command_of_action, gait_steps_up};
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::half_extent_along;
 use arbornav_core::{

@@ -8,7 +8,7 @@
 
 use crate::SkillError;
 use arbornav_core::{ObjectId, SkillKind, Vec2, Vec3, wrap_angle};
-use arbornav_sim::{Locomotion, World};
+use arbornav_sim::{Locomotion, VelocityCommand, World};
 use serde::{Deserialize, Serialize};
 
 /// Policy (control) rate, hertz.
@@ -20,6 +20,20 @@ pub const SUBSTEPS: u32 = 5;
 /// A policy's action `a` (clipped to `[-1, 1]`) commands `a * ACTION_SCALE` = (forward m/s, lateral m/s,
 /// yaw rate rad/s).
 pub const ACTION_SCALE: [f64; 3] = [1.0, 0.4, 1.5];
+/// The velocity command of a policy action: clipped to [-1, 1] (non-finite values read as 0), scaled.
+pub fn command_of_action(a: &[f32]) -> VelocityCommand {
+    let part = |k: usize| {
+        let x = f64::from(a.get(k).copied().unwrap_or(0.0));
+        let x = if x.is_finite() {
+            x.clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        x * ACTION_SCALE[k]
+    };
+    VelocityCommand::new(part(0), part(1), part(2))
+}
+
 /// Names of the action entries.
 pub const ACTION_NAMES: [&str; 3] = ["forward_m_s", "lateral_m_s", "yaw_rate_rad_s"];
 /// Number of range rays of walk_to, evenly spaced around the body, the first straight ahead.

@@ -6,6 +6,8 @@
 //! stream seeded by `(seed, i)`, so the same seed and the same actions give the same observations and
 //! rewards, whatever the number of threads of the trainer.
 
+/// The command of an action, as the executor turns it: defined once in the skill definitions.
+pub use crate::skill::command_of_action;
 use crate::skill::{SUBSTEPS, SkillGoal, SkillLayout, gait_steps_up, max_episode_steps};
 use crate::{ACTION_SCALE, PHYSICS_HZ, Policy, SkillError};
 use arbornav_core::half_extent_along;
@@ -86,7 +88,7 @@ impl SkillVecEnv {
         let mut envs = Vec::with_capacity(num_envs);
         for i in 0..num_envs {
             let stream = seed
-                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .wrapping_mul(arbornav_core::seed::GOLDEN_GAMMA)
                 .wrapping_add(i as u64);
             let mut rng = ChaCha8Rng::seed_from_u64(stream);
             envs.push(Episode::sample(skill, &hall, &mut rng)?.with_rng(rng));
@@ -187,20 +189,6 @@ pub fn evaluate(policy: &Policy, episodes: usize, seed: u64) -> Result<(usize, u
     }
     let successes = outcome.iter().filter(|o| **o == Some(true)).count();
     Ok((successes, episodes))
-}
-
-/// The velocity command of a policy action: clipped to [-1, 1] (non-finite values read as 0), scaled.
-pub fn command_of_action(a: &[f32]) -> VelocityCommand {
-    let part = |k: usize| {
-        let x = f64::from(a.get(k).copied().unwrap_or(0.0));
-        let x = if x.is_finite() {
-            x.clamp(-1.0, 1.0)
-        } else {
-            0.0
-        };
-        x * ACTION_SCALE[k]
-    };
-    VelocityCommand::new(part(0), part(1), part(2))
 }
 
 fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
