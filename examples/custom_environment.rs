@@ -14,11 +14,11 @@
 //! Run with `cargo run --example custom_environment`.
 
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
-    PerceivedObject, Primitive, Rect, RobotSpec, RobotState, SceneModel, SkillOutcome, TaskSpec,
-    Vec2, Vec3,
+    Environment, FailureReason, Movability, ObjectId, ObjectKind, Observation, PerceivedObject,
+    Primitive, Rect, RobotSpec, RobotState, SkillOutcome, TaskSpec, Vec2, Vec3,
 };
 use arbornav_planner::{EpisodeEvent, EventSink, Method, OfflineModel, Planner, TimedEvent};
+use arbornav_rules::{ModelObject, SceneModel};
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 

@@ -292,6 +292,24 @@ pub fn half_extent_along(size_x: f64, size_y: f64, u: Vec2) -> f64 {
     (u.x.abs() * size_x + u.y.abs() * size_y) / 2.0
 }
 
+/// Compass words for a direction (eight points; within about 11° of an axis it is that axis): the one
+/// wording of directions in every failure and success detail, whichever controller writes it.
+pub fn compass(u: Vec2) -> &'static str {
+    let (ax, ay) = (u.x.abs(), u.y.abs());
+    if ay < 0.2 * ax {
+        if u.x > 0.0 { "east" } else { "west" }
+    } else if ax < 0.2 * ay {
+        if u.y > 0.0 { "north" } else { "south" }
+    } else {
+        match (u.x > 0.0, u.y > 0.0) {
+            (true, true) => "north-east",
+            (true, false) => "south-east",
+            (false, true) => "north-west",
+            (false, false) => "south-west",
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,9 +4,8 @@
 //! skills (walk to a target, push an object to a target, climb onto an object) and their targets,
 //! observations, skill outcomes, and the [`Environment`] trait that a planner drives.
 //!
-//! It also holds the one implementation of the skill-feasibility rules of the perfect-controller world
-//! ([`SceneModel`]: check and apply primitives on ground truth or on beliefs) and a shortest-plan search
-//! over them ([`shortest_plans`]).
+//! It is vocabulary only: the skill rules that decide whether a primitive is feasible, the walking grid
+//! and the shortest-plan search over them are in `arbornav-rules`.
 //!
 //! This crate depends on nothing heavy (serde and thiserror), so that a robot stack can embed the planner
 //! without a physics engine or an async runtime.
@@ -29,34 +28,23 @@
 //! ```
 
 mod env;
-mod feasibility;
 mod geometry;
-mod grid;
 mod ids;
 mod object;
 mod observation;
 mod outcome;
 mod primitive;
-mod search;
 pub mod seed;
 mod task;
 
 pub use env::Environment;
-pub use feasibility::{
-    BESIDE_MARGIN_M, CLIMB_DURATION_S, Effect, Infeasible, ModelObject, NOISE_OVERLAP_M,
-    PUSH_ATTEMPT_S, PUSH_GAP_M, SceneModel, WALK_CELL_M, compass,
-};
 pub use geometry::{
-    Rect, Side, Vec2, Vec3, distance_to_polygon_boundary, distance_to_segment, half_extent_along,
-    point_in_polygon, wrap_angle,
+    Rect, Side, Vec2, Vec3, compass, distance_to_polygon_boundary, distance_to_segment,
+    half_extent_along, point_in_polygon, wrap_angle,
 };
 pub use ids::ObjectId;
 pub use object::{COLOUR_NAMES, Movability, ObjectKind, PerceivedObject, colour_rgb, parse_colour};
 pub use observation::{Observation, RobotState};
 pub use outcome::{FailureReason, SkillOutcome};
 pub use primitive::{Primitive, PrimitiveError, SkillKind, TARGET_GRID_M, Target};
-pub use search::{
-    Plan, SearchBudget, SearchLimits, SearchResult, SearchStop, candidate_primitives,
-    shortest_plans, shortest_plans_within,
-};
 pub use task::{RobotSpec, TaskSpec};

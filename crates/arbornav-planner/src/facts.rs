@@ -3,11 +3,15 @@
 //! Everything a role needs and nothing more, compactly: numbers rounded to centimetres, vectors as arrays,
 //! defaults omitted. The same types parse the block back (the offline backend does), so the block is the
 //! whole contract between the planner and a model: a backend that answers from it alone cannot cheat.
+//!
+//! It stays one file (about 880 lines before its tests): the facts types are the prompts' schema, and the
+//! versions (v1 to v5) derive from one another's fields; one file shows what each version adds.
 
 use arbornav_core::{
     FailureReason, Movability, ObjectId, ObjectKind, Observation, PerceivedObject, Primitive, Rect,
-    RobotSpec, RobotState, SceneModel, Side, Target, TaskSpec, Vec2, Vec3,
+    RobotSpec, RobotState, Side, Target, TaskSpec, Vec2, Vec3,
 };
+use arbornav_rules::SceneModel;
 use arbornav_trace::NodeId;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -711,7 +715,7 @@ pub fn covers(
 
 /// Free gaps narrower than [`MAX_LISTED_GAP_M`] between footprints that face each other (their extents
 /// overlap across the gap), sorted by the objects' ids.
-fn gaps(objects: &[arbornav_core::ModelObject]) -> Vec<GapFact> {
+fn gaps(objects: &[arbornav_rules::ModelObject]) -> Vec<GapFact> {
     let mut out = Vec::new();
     for (i, a) in objects.iter().enumerate() {
         for b in &objects[i + 1..] {
@@ -886,7 +890,8 @@ mod tests {
     /// from beyond the wall covers them.
     #[test]
     fn unseen_cells_follow_range_field_of_view_and_what_hides_them() {
-        use arbornav_core::{ModelObject, RobotState};
+        use arbornav_core::RobotState;
+        use arbornav_rules::ModelObject;
         let area = vec![
             Vec2::new(0.0, 0.0),
             Vec2::new(10.0, 0.0),
@@ -971,7 +976,8 @@ mod tests {
     /// may end in unseen cells, offer walks that face it.
     #[test]
     fn at_a_corridor_exit_the_looks_face_what_the_centre_rule_called_seen() {
-        use arbornav_core::{ModelObject, RobotState};
+        use arbornav_core::RobotState;
+        use arbornav_rules::ModelObject;
         let area = vec![
             Vec2::new(0.0, 0.0),
             Vec2::new(10.0, 0.0),

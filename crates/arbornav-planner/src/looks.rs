@@ -3,9 +3,8 @@
 //! so the prompt tells a model what the offline backend itself would weigh.
 
 use crate::facts::CellRule;
-use arbornav_core::{
-    ObjectId, Plan, Primitive, RobotState, SceneModel, Target, Vec2, point_in_polygon,
-};
+use arbornav_core::{ObjectId, Primitive, RobotState, Target, Vec2, point_in_polygon};
+use arbornav_rules::{Plan, SceneModel};
 
 /// Fewest unseen cells an exploring plan must bring into view for what it would reveal to decide.
 pub(crate) const LOOK_MIN_CELLS: usize = 3;

@@ -23,6 +23,10 @@
 //! It is not a language model: it does not read the instruction's words, and it plans only with the
 //! candidate primitives of [`shortest_plans`]. It exists so that the whole system runs offline and
 //! deterministically, and as a strong, cheap baseline for the planner's machinery.
+//!
+//! It stays one file (about 1,000 lines before its tests): the four roles' answers are one belief model
+//! and one set of helpers (exploration, clearing plans, ratings from the same search), and a change to how
+//! the proposer explores must be read against how the evaluator rates the same steps.
 
 use crate::facts::CellRule;
 use crate::facts::{
@@ -30,13 +34,11 @@ use crate::facts::{
 };
 use crate::looks::{LOOK_MIN_CELLS, LOOK_OVERHEAD_S, grid_points, look_walks, revealed, weighted};
 use crate::roles::LlmRole;
-use arbornav_core::{
-    FailureReason, ObjectId, Plan, Primitive, SceneModel, SearchLimits, Side, SkillKind, Target,
-    Vec2, candidate_primitives, shortest_plans,
-};
+use arbornav_core::{FailureReason, ObjectId, Primitive, Side, SkillKind, Target, Vec2};
 use arbornav_llm::{
     BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage,
 };
+use arbornav_rules::{Plan, SceneModel, SearchLimits, candidate_primitives, shortest_plans};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
@@ -701,7 +703,7 @@ fn explore_around(
     allowed: &dyn Fn(&Plan) -> bool,
 ) -> (Vec<Plan>, bool) {
     let here = belief.robot.position_m.xy();
-    let moves_away = |e: &arbornav_core::Effect| e.robot.position_m.xy().distance(here) > 0.3;
+    let moves_away = |e: &arbornav_rules::Effect| e.robot.position_m.xy().distance(here) > 0.3;
     let mut out: Vec<Plan> = Vec::new();
     if belief.object(goal).is_none() {
         if belief.robot.standing_on.is_some() {
@@ -786,7 +788,7 @@ fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<P
     let mut nearest: Vec<(f64, Primitive)> = pushes(belief).map(|p| (distance(&p), p)).collect();
     nearest.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.key().cmp(&b.1.key())));
     nearest.truncate(CLEARING_PUSHES);
-    let mut boxes: Vec<(f64, &arbornav_core::ModelObject)> = belief
+    let mut boxes: Vec<(f64, &arbornav_rules::ModelObject)> = belief
         .objects
         .iter()
         .filter(|b| b.is_pushable() && (b.base_z_m - belief.robot.position_m.z).abs() <= 0.02)
@@ -850,7 +852,7 @@ const CLEARING_PUSH_EXTENTS: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
 
 /// Pushes of box `b` straight along x or y by [`CLEARING_PUSH_EXTENTS`] of its size (targets on the 5 cm
 /// grid): what clears a passage when the box stands in a gap or a corridor.
-fn straight_pushes(b: &arbornav_core::ModelObject) -> impl Iterator<Item = Primitive> + '_ {
+fn straight_pushes(b: &arbornav_rules::ModelObject) -> impl Iterator<Item = Primitive> + '_ {
     let snap = |v: f64| (v / arbornav_core::TARGET_GRID_M).round() * arbornav_core::TARGET_GRID_M;
     let c = b.center();
     let s = b.footprint.size();

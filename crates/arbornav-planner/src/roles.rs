@@ -4,6 +4,9 @@
 //! serve it) and one user message holding the facts as compact JSON. Every answer is checked against the
 //! facts before it touches the tree: unknown node ids, unknown objects, skills outside the library, targets
 //! outside the area and non-finite or out-of-range numbers are rejected with a reason.
+//!
+//! It stays one file (about 750 lines): the prompt, the answer schema and the validation of each role are
+//! one contract per role, and the four share the schema options and the checker.
 
 use crate::facts::SceneFacts;
 use crate::tree::PrimitiveTree;
@@ -239,7 +242,7 @@ as {w}).",
     } else {
         String::new()
     };
-    use arbornav_core::{BESIDE_MARGIN_M, PUSH_ATTEMPT_S, PUSH_GAP_M};
+    use arbornav_rules::{BESIDE_MARGIN_M, PUSH_ATTEMPT_S, PUSH_GAP_M};
     format!(
         "\n\nWORLD. x east, y north, z up, metres; headings in degrees counter-clockwise from east. area_m is \
 the polygon the robot and every box must stay inside. Objects are axis-aligned boxes: at_m footprint centre, size_m \
@@ -292,7 +295,7 @@ y, or y then x) is clear and quicker"
                 "on the ground the path runs between the centres of a {cell} m grid in the eight compass \
 directions, so a walk can end facing up to 45 degrees off the straight line to its target; the looks give the \
 heading each of them would end in; on top of an object it is a straight line",
-                cell = arbornav_core::WALK_CELL_M
+                cell = arbornav_rules::WALK_CELL_M
             )
         } else {
             "a straight line from where it starts when nothing is in the way".to_owned()

@@ -1,17 +1,20 @@
 //! The perfect-controller executor of the paper's section 4.1.
 //!
 //! A primitive's feasibility is decided on ground truth by the one implementation of the skill rules,
-//! [`arbornav_core::SceneModel`] (the FEASIBILITY rules), and a feasible primitive's outcome is set directly
+//! [`arbornav_rules::SceneModel`] (the FEASIBILITY rules), and a feasible primitive's outcome is set directly
 //! in the world (robot pose, moved box): "we assume a perfect low-level motion controller and directly set
 //! the robot and environment state". The planner sees only [`Environment::task`] and the observations.
 
 use crate::perception::Perception;
 use crate::scenario::Scenario;
-use crate::world::World;
+use crate::world::{TruthObject, World};
 use arbornav_core::{
-    Environment, FailureReason, Infeasible, ModelObject, Movability, ObjectId, ObjectKind,
-    Observation, Primitive, SceneModel, SearchBudget, SearchLimits, SearchResult, SearchStop,
-    SkillOutcome, TaskSpec, shortest_plans_within,
+    Environment, FailureReason, Movability, ObjectId, Observation, Primitive, SkillOutcome,
+    TaskSpec,
+};
+use arbornav_rules::{
+    Infeasible, SceneModel, SearchBudget, SearchLimits, SearchResult, SearchStop,
+    shortest_plans_within,
 };
 use arbornav_trace::{GroundTruth, WorldSnapshot};
 
@@ -243,23 +246,7 @@ impl GroundTruth for PerfectEnv {
 }
 
 fn ground_truth_model(task: &TaskSpec, world: &World) -> SceneModel {
-    let objects = world
-        .objects()
-        .map(|o| match o.kind {
-            ObjectKind::Box => {
-                ModelObject::new_box(o.id.clone(), o.position_m, o.size_m, o.movable)
-            }
-            ObjectKind::Platform => ModelObject::new_platform(o.id.clone(), o.position_m, o.size_m),
-            ObjectKind::Wall => ModelObject::new_wall(o.id.clone(), o.footprint(), o.size_m.z),
-        })
-        .collect();
-    SceneModel::new(
-        task.area.clone(),
-        task.bounds,
-        task.robot.clone(),
-        world.robot().clone(),
-        objects,
-    )
+    world.scene_model(task, world.objects().map(TruthObject::model).collect())
 }
 
 /// Primitive evaluations the reference planner may spend ([`SearchBudget::max_evaluations`]): the

@@ -30,10 +30,15 @@
 //! // Deterministic: the same seed, level and index give the same bytes.
 //! assert_eq!(generate_one(7, 1, 0).unwrap().text, first.text);
 //! ```
+//!
+//! It stays one file (about 1,250 lines before its tests): the knobs, the drawing of one scene and the
+//! labelling of a suite form one seeded sequence of draws, and moving any draw changes every committed
+//! suite, which `tests/suite.rs` regenerates byte for byte.
 
 use crate::env::Reference;
 use crate::scenario::Scenario;
-use arbornav_core::{Rect, SearchBudget, Vec2};
+use arbornav_core::{Rect, Vec2};
+use arbornav_rules::SearchBudget;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -184,7 +189,7 @@ fn generate_with(
     })
 }
 
-fn label_sentence(reference: &Reference, result: &arbornav_core::SearchResult) -> String {
+fn label_sentence(reference: &Reference, result: &arbornav_rules::SearchResult) -> String {
     match reference {
         Reference::Optimum { length } => {
             let plan = result
@@ -1145,7 +1150,7 @@ pub struct SuiteEntry {
     pub found: Option<usize>,
     /// The budget that stopped the search (`unproven` only): `evaluations` or `expansions`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stopped: Option<arbornav_core::SearchStop>,
+    pub stopped: Option<arbornav_rules::SearchStop>,
 }
 
 impl SuiteEntry {
@@ -1181,7 +1186,7 @@ impl SuiteEntry {
                 found: self.found,
                 stopped: self
                     .stopped
-                    .unwrap_or(arbornav_core::SearchStop::Evaluations),
+                    .unwrap_or(arbornav_rules::SearchStop::Evaluations),
             },
         }
     }
@@ -1252,9 +1257,9 @@ impl SuiteIndex {
             }
             if let Some(st) = s.stopped {
                 let word = match st {
-                    arbornav_core::SearchStop::Expansions => "expansions",
-                    arbornav_core::SearchStop::Evaluations => "evaluations",
-                    arbornav_core::SearchStop::Time => "time",
+                    arbornav_rules::SearchStop::Expansions => "expansions",
+                    arbornav_rules::SearchStop::Evaluations => "evaluations",
+                    arbornav_rules::SearchStop::Time => "time",
                 };
                 let _ = writeln!(t, "stopped = \"{word}\"");
             }

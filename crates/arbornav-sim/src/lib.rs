@@ -9,7 +9,7 @@
 //! - [`Perception`]: egocentric sensing with range, field of view, occlusion and seeded size noise that
 //!   shrinks with distance, plus the robot's memory (see `docs/perception.md`).
 //! - [`PerfectEnv`]: the perfect-controller [`arbornav_core::Environment`]: primitives are checked on
-//!   ground truth by the one implementation of the skill rules ([`arbornav_core::SceneModel`]) and their
+//!   ground truth by the one implementation of the skill rules ([`arbornav_rules::SceneModel`]) and their
 //!   effect is set directly in the world; [`reference_plan`] is the full-information shortest plan.
 //!
 //! Depends on rapier3d; a planner that only needs the vocabulary depends on `arbornav-core` alone.

@@ -4,6 +4,8 @@
 //! fields and types are its errors, with the line TOML gives), then [`Scenario::validate`] checks the
 //! content and reports every problem it finds. Nothing in here may panic on any input.
 //! The format is documented field by field in `docs/scenarios.md`.
+//! It stays one file (about 1,070 lines before its tests): the raw tables, their validation and the
+//! description share the private raw types, and every validation message points at a field of them.
 
 use crate::ScenarioError;
 use crate::error::Problem;

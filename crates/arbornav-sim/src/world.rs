@@ -6,10 +6,13 @@
 //! ray cast right after a teleport would otherwise still see the old poses. No dynamics are integrated (the
 //! perfect controller sets states directly), so nothing drifts.
 //! This module must never expose ground truth to a planner: only the perception reads it.
+//! It stays one file (about 720 lines): the ground truth and its Rapier mirror are changed only together,
+//! through the methods here, which is what keeps the mirror exact.
 
 use crate::locomotion::{Locomotion, StepReport, VelocityCommand};
 use crate::scenario::{ObjectSpec, Scenario};
-use arbornav_core::{ObjectId, ObjectKind, Rect, RobotState, Vec2, Vec3, wrap_angle};
+use arbornav_core::{ObjectId, ObjectKind, Rect, RobotState, TaskSpec, Vec2, Vec3, wrap_angle};
+use arbornav_rules::{ModelObject, SceneModel};
 use arbornav_trace::{BodySnapshot, WorldSnapshot};
 use rapier3d::control::{
     CharacterAutostep, CharacterCollision, CharacterLength, KinematicCharacterController,
@@ -60,6 +63,21 @@ impl TruthObject {
 
     pub fn footprint(&self) -> Rect {
         Rect::from_center(self.position_m, self.size_m.x, self.size_m.y)
+    }
+
+    /// The object as the skill rules model it, from ground truth.
+    pub fn model(&self) -> ModelObject {
+        match self.kind {
+            ObjectKind::Box => {
+                ModelObject::new_box(self.id.clone(), self.position_m, self.size_m, self.movable)
+            }
+            ObjectKind::Platform => {
+                ModelObject::new_platform(self.id.clone(), self.position_m, self.size_m)
+            }
+            ObjectKind::Wall => {
+                ModelObject::new_wall(self.id.clone(), self.footprint(), self.size_m.z)
+            }
+        }
     }
 
     pub fn top_m(&self) -> f64 {
@@ -212,6 +230,18 @@ impl World {
     /// Every object, sorted by id.
     pub fn objects(&self) -> impl Iterator<Item = &TruthObject> {
         self.objects.values()
+    }
+
+    /// The skill rules' model of `task` in this world: the robot as it is now, and `objects` (the ground
+    /// truth's [`TruthObject::model`]s, or what an executor's controller knows of them).
+    pub fn scene_model(&self, task: &TaskSpec, objects: Vec<ModelObject>) -> SceneModel {
+        SceneModel::new(
+            task.area.clone(),
+            task.bounds,
+            task.robot.clone(),
+            self.robot().clone(),
+            objects,
+        )
     }
 
     pub fn object(&self, id: &ObjectId) -> Option<&TruthObject> {

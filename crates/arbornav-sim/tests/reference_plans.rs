@@ -7,7 +7,7 @@
 use arbornav_core::{Environment, Primitive};
 use arbornav_sim::{PerfectEnv, Scenario, reference_plan};
 
-fn optimal_length(name: &str) -> (usize, arbornav_core::SearchResult) {
+fn optimal_length(name: &str) -> (usize, arbornav_rules::SearchResult) {
     let s = Scenario::builtin(name).unwrap();
     let r = reference_plan(&s);
     assert!(

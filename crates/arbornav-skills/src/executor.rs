@@ -5,7 +5,7 @@
 //! own map (the objects it has perceived, at the poses its close-range tracking gives):
 //!
 //! - `walk_to`: the target is resolved and a path is planned on the map (0.1 m grid of
-//!   [`arbornav_core::SceneModel`]); the walk policy follows a carrot 0.8 m ahead on it, avoiding what its
+//!   [`arbornav_rules::SceneModel`]); the walk policy follows a carrot 0.8 m ahead on it, avoiding what its
 //!   range rays see, and ends at the target pose.
 //! - `push_to`: the box's route (straight or L-shaped, from the same rules) is split into straight legs; for
 //!   each, the robot walks to the approach pose behind the box and the push policy pushes it to the leg's end.
@@ -21,9 +21,10 @@ use crate::train::command_of_action;
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::half_extent_along;
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
-    Primitive, Rect, SceneModel, SkillKind, SkillOutcome, TaskSpec, Vec2, point_in_polygon,
+    Environment, FailureReason, Movability, ObjectId, ObjectKind, Observation, Primitive, Rect,
+    SkillKind, SkillOutcome, TaskSpec, Vec2, point_in_polygon,
 };
+use arbornav_rules::{ModelObject, SceneModel};
 use arbornav_sim::{Locomotion, Perception, Scenario, VelocityCommand, World};
 use arbornav_trace::{GroundTruth, WorldSnapshot};
 use std::sync::Arc;
@@ -234,19 +235,10 @@ impl PhysicsEnv {
                     };
                     ModelObject::new_box(o.id.clone(), at, size, movable)
                 }
-                ObjectKind::Platform => {
-                    ModelObject::new_platform(o.id.clone(), o.position_m, o.size_m)
-                }
-                ObjectKind::Wall => ModelObject::new_wall(o.id.clone(), o.footprint(), o.size_m.z),
+                ObjectKind::Platform | ObjectKind::Wall => o.model(),
             })
             .collect();
-        SceneModel::new(
-            self.task.area.clone(),
-            self.task.bounds,
-            self.task.robot.clone(),
-            self.world.robot().clone(),
-            objects,
-        )
+        self.world.scene_model(&self.task, objects)
     }
 
     /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns the

@@ -105,7 +105,7 @@ pub fn scenario_show(which: &str, svg: Option<&Path>) -> Result<ExitCode> {
         arbornav::sim::Reference::Infeasible => {
             format!(
                 "\nNo plan reaches the goal within {} primitives (search exhausted: proven).",
-                arbornav::core::SearchLimits::default().max_len
+                arbornav::rules::SearchLimits::default().max_len
             )
         }
         arbornav::sim::Reference::Unproven {

@@ -5,7 +5,8 @@
 //!
 //! | re-export | what it is |
 //! |---|---|
-//! | [`core`] | shared vocabulary: primitives, observations, the `Environment` trait, feasibility, search |
+//! | [`core`] | shared vocabulary: primitives, observations, outcomes, the task, the `Environment` trait |
+//! | [`rules`] | the skill rules (`SceneModel`: feasibility and effect of a primitive), walking paths, plan search |
 //! | [`sim`] | scenario files, the Rapier world, perception, the perfect-controller environment |
 //! | [`planner`] | the primitive tree, the LLM roles, the five methods, the offline backend |
 //! | [`trace`] | an episode's events and summary, the sinks, ground truth and the `witness` that adds it |
@@ -42,6 +43,7 @@ pub use arbornav_core as core;
 pub use arbornav_llm as llm;
 pub use arbornav_planner as planner;
 pub use arbornav_record as record;
+pub use arbornav_rules as rules;
 pub use arbornav_sim as sim;
 pub use arbornav_skills as skills;
 pub use arbornav_trace as trace;

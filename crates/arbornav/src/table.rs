@@ -587,7 +587,7 @@ mod tests {
                 Reference::Unproven {
                     lower_bound: 5,
                     found: None,
-                    stopped: arbornav_core::SearchStop::Evaluations,
+                    stopped: arbornav_rules::SearchStop::Evaluations,
                 },
             ),
         ]);

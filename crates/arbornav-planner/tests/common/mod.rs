@@ -5,10 +5,10 @@
 #![allow(dead_code)]
 
 use arbornav_core::{
-    Environment, FailureReason, ModelObject, Movability, ObjectId, ObjectKind, Observation,
-    PerceivedObject, Primitive, Rect, RobotSpec, RobotState, SceneModel, SkillOutcome, TaskSpec,
-    Vec2, Vec3,
+    Environment, FailureReason, Movability, ObjectId, ObjectKind, Observation, PerceivedObject,
+    Primitive, Rect, RobotSpec, RobotState, SkillOutcome, TaskSpec, Vec2, Vec3,
 };
+use arbornav_rules::{ModelObject, SceneModel};
 use std::collections::{BTreeMap, BTreeSet};
 
 pub struct ModelEnv {

@@ -1,5 +1,8 @@
 //! The HTML page: header, the table beside the paper's, the plots, and the episodes (each one's details
 //! gzip-compressed into the page and unpacked in the browser when opened).
+//!
+//! It stays one file (about 770 lines): it is one HTML document written top to bottom, with its style and
+//! script; the maps, trees and plots it embeds are drawn in their own modules.
 
 use super::map::{MapScene, render_map};
 use super::plots::{Bar, Chart, Cluster, Fill, Slot, render_chart};

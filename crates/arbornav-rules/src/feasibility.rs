@@ -1,10 +1,15 @@
 //! The skill-feasibility rules of the perfect-controller world: [`SceneModel`] (the rules are documented
 //! there, where rustdoc shows them).
+//!
+//! It stays one file (about 1,300 lines): the walk, push and climb rules are one contract read and
+//! changed together, and they share the model's private helpers (the occupancy of the level, the push
+//! routes that a walk's and a climb's checks also consult, the blocker lists); the walking grid is apart,
+//! in `grid.rs`.
 
 use crate::grid::{AreaGrid, Field, Occupancy, TOUCH_EPS_M, point_in_area, segment_hits_rect};
-use crate::{
+use arbornav_core::{
     FailureReason, Movability, ObjectId, ObjectKind, Observation, Primitive, Rect, RobotSpec,
-    RobotState, Target, TaskSpec, Vec2, Vec3,
+    RobotState, Target, TaskSpec, Vec2, Vec3, compass,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -102,7 +107,7 @@ impl ModelObject {
     /// Half the footprint's extent along the unit direction `u` (its support distance).
     pub fn half_extent_along(&self, u: Vec2) -> f64 {
         let s = self.footprint.size();
-        crate::geometry::half_extent_along(s.x, s.y, u)
+        arbornav_core::half_extent_along(s.x, s.y, u)
     }
 }
 
@@ -276,24 +281,6 @@ pub struct SceneModel {
     pub objects: Vec<ModelObject>,
     /// Cell size of the walking grid, metres ([`WALK_CELL_M`] by default).
     pub walk_cell_m: f64,
-}
-
-/// Compass words for a direction (eight points; within about 11° of an axis it is that axis): the one
-/// wording of directions in every failure and success detail, whichever controller writes it.
-pub fn compass(u: Vec2) -> &'static str {
-    let (ax, ay) = (u.x.abs(), u.y.abs());
-    if ay < 0.2 * ax {
-        if u.x > 0.0 { "east" } else { "west" }
-    } else if ax < 0.2 * ay {
-        if u.y > 0.0 { "north" } else { "south" }
-    } else {
-        match (u.x > 0.0, u.y > 0.0) {
-            (true, true) => "north-east",
-            (true, false) => "south-east",
-            (false, true) => "north-west",
-            (false, false) => "south-west",
-        }
-    }
 }
 
 fn fmt_pt(p: Vec2) -> String {

@@ -5,7 +5,8 @@
 
 #![allow(dead_code)]
 
-use arbornav_core::{ModelObject, Rect, RobotSpec, RobotState, SceneModel, Vec2, Vec3};
+use arbornav_core::{Rect, RobotSpec, RobotState, Vec2, Vec3};
+use arbornav_rules::{ModelObject, SceneModel};
 
 pub fn room(w: f64, h: f64) -> Vec<Vec2> {
     vec![

@@ -1,11 +1,13 @@
 //! Shortest plans over primitive sequences on a [`SceneModel`]: [`shortest_plans`] (the candidate set and the
 //! algorithm are documented there, where rustdoc shows them).
+//!
+//! It stays one file (about 1,000 lines before its tests): the candidate generator, the state key, the
+//! iteratively deepened expansion and its budget share one private state type, and the pruning rules
+//! that keep the search within its budget are only correct together.
 
 use crate::feasibility::{Evaluator, WalkMemo, climb_rule};
-use crate::{
-    CLIMB_DURATION_S, ObjectId, ObjectKind, Primitive, Rect, SceneModel, Side, TARGET_GRID_M,
-    Target, Vec2,
-};
+use crate::{CLIMB_DURATION_S, SceneModel};
+use arbornav_core::{ObjectId, ObjectKind, Primitive, Rect, Side, TARGET_GRID_M, Target, Vec2};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -857,6 +859,7 @@ fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
 ///
 /// ```
 /// use arbornav_core::*;
+/// use arbornav_rules::*;
 ///
 /// // A 0.18 m box west of a 0.40 m platform: push it beside the platform, climb it, climb the platform.
 /// let robot = RobotState { position_m: Vec3::new(1.0, 1.0, 0.0), yaw_rad: 0.0, standing_on: None };
@@ -889,6 +892,7 @@ pub fn shortest_plans(model: &SceneModel, goal: &ObjectId, limits: &SearchLimits
 ///
 /// ```
 /// use arbornav_core::*;
+/// use arbornav_rules::*;
 ///
 /// let robot = RobotState { position_m: Vec3::new(1.0, 1.0, 0.0), yaw_rad: 0.0, standing_on: None };
 /// let objects = vec![
@@ -990,7 +994,8 @@ pub fn shortest_plans_within(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{ModelObject, RobotSpec, RobotState, Vec3};
+    use crate::ModelObject;
+    use arbornav_core::{RobotSpec, RobotState, Vec3};
 
     /// A tiny deterministic generator (no rand in core).
     struct Lcg(u64);

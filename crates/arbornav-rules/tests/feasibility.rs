@@ -1,9 +1,9 @@
 //! Skill feasibility and shortest-plan search on hand-built scene models.
 
 use arbornav_core::{
-    FailureReason, ModelObject, ObjectId, Primitive, Rect, RobotSpec, RobotState, SceneModel,
-    SearchLimits, Side, Target, Vec2, Vec3, shortest_plans,
+    FailureReason, ObjectId, Primitive, Rect, RobotSpec, RobotState, Side, Target, Vec2, Vec3,
 };
+use arbornav_rules::{ModelObject, SceneModel, SearchLimits, shortest_plans};
 
 fn room(w: f64, h: f64) -> Vec<Vec2> {
     vec![

@@ -3,10 +3,11 @@
 
 mod common;
 
-use arbornav_core::{ObjectId, Primitive, SceneModel, SearchLimits, shortest_plans};
+use arbornav_core::{ObjectId, Primitive};
+use arbornav_rules::{SceneModel, SearchLimits, shortest_plans};
 use common::scenes;
 
-fn solve(m: &SceneModel) -> arbornav_core::SearchResult {
+fn solve(m: &SceneModel) -> arbornav_rules::SearchResult {
     let r = shortest_plans(m, &ObjectId::new("platform"), &SearchLimits::default());
     assert!(r.complete, "expanded {}", r.expanded);
     for p in &r.plans {
@@ -30,7 +31,7 @@ fn solve(m: &SceneModel) -> arbornav_core::SearchResult {
     r
 }
 
-fn first_push(p: &arbornav_core::Plan) -> Option<&str> {
+fn first_push(p: &arbornav_rules::Plan) -> Option<&str> {
     p.primitives.iter().find_map(|s| match s {
         Primitive::PushTo { object, .. } => Some(object.as_str()),
         _ => None,

@@ -1,8 +1,9 @@
 //! Timing of the feasibility checks and the shortest-plan search on models of the paper's four scenarios.
 //!
-//! `cargo bench -p arbornav-core --bench search -- --warm-up-time 1 --measurement-time 2`
+//! `cargo bench -p arbornav-rules --bench search -- --warm-up-time 1 --measurement-time 2`
 
-use arbornav_core::{ObjectId, Primitive, SearchLimits, Side, Target, shortest_plans};
+use arbornav_core::{ObjectId, Primitive, Side, Target};
+use arbornav_rules::{SearchLimits, shortest_plans};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 

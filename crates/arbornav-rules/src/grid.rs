@@ -11,7 +11,7 @@
 //! This module never allocates per cell more than a distance and a parent, and never panics on odd input:
 //! non-finite areas give a grid with no free cell.
 
-use crate::{Rect, Vec2};
+use arbornav_core::{Rect, Vec2};
 use std::cell::RefCell;
 use std::collections::BinaryHeap;
 use std::rc::Rc;

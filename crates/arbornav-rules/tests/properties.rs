@@ -3,10 +3,8 @@
 
 mod common;
 
-use arbornav_core::{
-    ModelObject, ObjectId, Primitive, SceneModel, SearchLimits, Side, Target, Vec2, Vec3,
-    candidate_primitives, shortest_plans,
-};
+use arbornav_core::{ObjectId, Primitive, Side, Target, Vec2, Vec3};
+use arbornav_rules::{ModelObject, SceneModel, SearchLimits, candidate_primitives, shortest_plans};
 use common::scenes::{model, platform, robot_at};
 use proptest::prelude::*;
 
