@@ -196,11 +196,9 @@ impl PyPlanner {
                 "timeout_secs must be a positive number of seconds",
             ));
         }
-        if structured != "auto" {
-            structured
-                .parse::<arbornav_llm::StructuredMode>()
-                .map_err(|e| PyValueError::new_err(format!("structured: {e}")))?;
-        }
+        let structured = structured
+            .parse::<arbornav_llm::StructuredPolicy>()
+            .map_err(|e| PyValueError::new_err(format!("structured: {e}")))?;
         if backend == BackendKind::Replay && cassette.is_none() {
             return Err(PyValueError::new_err(
                 "cassette: backend=\"replay\" needs cassette=PATH",
@@ -210,7 +208,7 @@ impl PyPlanner {
             backend,
             base_url,
             model,
-            structured: structured.to_owned(),
+            structured,
             timeout_secs,
             max_retries: count("max_retries", max_retries, 0)?,
             max_concurrency: count("max_concurrency", max_concurrency, 1)?,
@@ -223,7 +221,9 @@ impl PyPlanner {
         let planner_args = PlannerArgs {
             k: count("k", k, 1)?,
             gamma,
-            aggregator: aggregator.to_owned(),
+            aggregator: aggregator
+                .parse()
+                .map_err(|e: String| PyValueError::new_err(format!("aggregator: {e}")))?,
             backup,
             step_cost,
             open_plans,

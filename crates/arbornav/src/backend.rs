@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use arbornav_llm::{
     Cassette, ChatModel, EndpointLimits, ManualModel, OpenAiConfig, OpenAiModel, RecordingModel,
-    ReplayModel, RetryPolicy, StructuredMode, StructuredPolicy,
+    ReplayModel, RetryPolicy, StructuredPolicy,
 };
 use arbornav_planner::OfflineModel;
 use std::path::PathBuf;
@@ -39,7 +39,7 @@ pub struct ModelArgs {
     pub model: Option<String>,
     /// Structured-output mode: auto (learned from the server's refusals), json_schema, json_object, text.
     #[arg(long, default_value = "auto")]
-    pub structured: String,
+    pub structured: StructuredPolicy,
     /// Per-request timeout, seconds (`--backend manual`: how long to wait for each answer).
     #[arg(long, default_value_t = 120.0)]
     pub timeout_secs: f64,
@@ -99,10 +99,7 @@ pub fn build_model(args: &ModelArgs) -> Result<Arc<dyn ChatModel>> {
             if !(args.timeout_secs.is_finite() && args.timeout_secs > 0.0) {
                 bail!("--timeout-secs must be a positive number of seconds");
             }
-            let structured = match args.structured.as_str() {
-                "auto" => StructuredPolicy::Auto,
-                other => StructuredPolicy::Fixed(other.parse::<StructuredMode>()?),
-            };
+            let structured = args.structured;
             let config =
                 OpenAiConfig::from_env_with(args.base_url.clone(), args.model.clone(), None)?
                     .with_structured(structured)

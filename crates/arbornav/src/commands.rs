@@ -2,7 +2,7 @@
 
 use crate::{RunArgs, build_model, load_scenario, planner_options};
 use anyhow::{Context, Result};
-use arbornav::planner::{EpisodeEvent, EventSink, Method, TimedEvent};
+use arbornav::planner::{EpisodeEvent, EventSink, TimedEvent};
 use arbornav::record::{McapRecorder, timeline_line};
 use arbornav::sim::Scenario;
 use std::path::{Path, PathBuf};
@@ -180,7 +180,7 @@ impl EventSink for PrintSink {
 /// `arbornav run`
 pub fn run(args: RunArgs) -> Result<ExitCode> {
     let scenario = load_scenario(&args.scenario)?;
-    let method: Method = args.method.parse().map_err(anyhow::Error::msg)?;
+    let method = args.method;
     let opts = planner_options(&args.planner, &args.model)?;
     let model = build_model(&args.model)?;
     let executor = arbornav::Executor::load(args.executor)?;

@@ -109,7 +109,7 @@ struct BenchArgs {
         value_delimiter = ',',
         default_value = "without_replan,step_based,failure_based,cognition_based,tree"
     )]
-    methods: Vec<String>,
+    methods: Vec<Method>,
     /// Runs per scenario and method.
     #[arg(long, default_value_t = 10)]
     runs: u32,
@@ -159,8 +159,9 @@ struct RunArgs {
     /// A built-in scenario name (S1..S4) or a scenario file.
     #[arg(long, default_value = "S1")]
     scenario: String,
+    /// The method: without_replan, step_based, failure_based, cognition_based or tree (also: ours).
     #[arg(long, default_value = "tree")]
-    method: String,
+    method: Method,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Record the episode to this MCAP file.
@@ -300,11 +301,7 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
             .map(|s| load_scenario(s).map(Arc::new))
             .collect::<Result<_>>()?,
     };
-    let methods: Vec<Method> = args
-        .methods
-        .iter()
-        .map(|m| m.parse::<Method>().map_err(anyhow::Error::msg))
-        .collect::<Result<_>>()?;
+    let methods = args.methods.clone();
     if args.runs == 0 {
         bail!("--runs must be at least 1");
     }

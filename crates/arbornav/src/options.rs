@@ -44,7 +44,7 @@ pub struct PlannerArgs {
     pub gamma: f64,
     /// Backup aggregator over children: sum (eq. (1)) or max.
     #[arg(long, default_value = "sum")]
-    pub aggregator: String,
+    pub aggregator: Aggregator,
     /// Backup: robust (ratings are costs, every node costs --step-cost: does not reward length) or
     /// paper (eq. (1) exactly as written: ratings in [-1, 1], no step cost).
     #[arg(long, value_enum, default_value_t = BackupKind::Robust)]
@@ -105,11 +105,7 @@ pub fn planner_options(args: &PlannerArgs, model: &ModelArgs) -> Result<PlannerO
     opts.k = args.k;
     opts.gamma = args.gamma;
     opts.temperature = args.temperature;
-    opts.aggregator = match args.aggregator.as_str() {
-        "sum" => Aggregator::Sum,
-        "max" => Aggregator::Max,
-        other => bail!("unknown aggregator `{other}` (sum or max)"),
-    };
+    opts.aggregator = args.aggregator;
     (opts.step_cost, opts.max_reward) = match args.backup {
         BackupKind::Robust => {
             if !(args.step_cost.is_finite() && (0.0..=1.0).contains(&args.step_cost)) {

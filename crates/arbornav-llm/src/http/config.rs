@@ -95,6 +95,21 @@ pub enum StructuredPolicy {
     Fixed(StructuredMode),
 }
 
+impl std::str::FromStr for StructuredPolicy {
+    type Err = LlmError;
+    /// `auto`, or a fixed mode: `json_schema`, `json_object` or `text`.
+    fn from_str(s: &str) -> Result<Self, LlmError> {
+        match s {
+            "auto" => Ok(StructuredPolicy::Auto),
+            mode => mode.parse().map(StructuredPolicy::Fixed).map_err(|_| {
+                LlmError::Config(format!(
+                    "unknown structured-output mode {mode:?} (auto, json_schema, json_object, text)"
+                ))
+            }),
+        }
+    }
+}
+
 /// Retries, backoff and timeouts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RetryPolicy {
