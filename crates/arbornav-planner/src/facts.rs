@@ -744,7 +744,9 @@ fn gaps(objects: &[arbornav_rules::ModelObject]) -> Vec<GapFact> {
 /// A primitive that failed, and why.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FailedFact {
-    pub p: Primitive,
+    /// The primitive (`p` in the prompt's JSON, to keep the facts block short).
+    #[serde(rename = "p")]
+    pub primitive: Primitive,
     pub why: FailureReason,
     /// Whether it failed from the robot's current state (so repeating it now would fail again).
     #[serde(default, skip_serializing_if = "is_false")]
@@ -756,7 +758,9 @@ pub struct FailedFact {
 pub struct NodeFact {
     pub id: NodeId,
     pub parent: NodeId,
-    pub p: Primitive,
+    /// The node's primitive (`p` in the prompt's JSON).
+    #[serde(rename = "p")]
+    pub primitive: Primitive,
 }
 
 /// The proposer's facts.
@@ -801,7 +805,9 @@ pub struct EvaluatorFacts {
 /// What the last executed primitive did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LastStep {
-    pub p: Primitive,
+    /// The primitive (`p` in the prompt's JSON).
+    #[serde(rename = "p")]
+    pub primitive: Primitive,
     /// `None` on success.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failed: Option<FailureReason>,

@@ -185,7 +185,8 @@ impl OfflineModel {
             .filter(|f| {
                 f.here
                     && (f.why == FailureReason::Unreachable
-                        || (f.why == FailureReason::Blocked && f.p.skill() == SkillKind::WalkTo))
+                        || (f.why == FailureReason::Blocked
+                            && f.primitive.skill() == SkillKind::WalkTo))
             })
             .count()
             .min(3);
@@ -329,7 +330,7 @@ impl OfflineModel {
     fn advise(&self, f: &AdvisorFacts, rule: CellRule) -> Value {
         let answer = |cognition: &str, replan: bool, suggestion: String| json!({"cognition": cognition, "replan": replan, "suggestion": suggestion});
         if let Some(why) = f.last.failed {
-            let suggestion = match (&f.last.p, why) {
+            let suggestion = match (&f.last.primitive, why) {
                 (Primitive::PushTo { object, .. }, FailureReason::Immovable) => {
                     format!(
                         "{object} is immovable: prune every branch that pushes it and plan with other boxes"
@@ -424,7 +425,7 @@ impl OfflineModel {
                 states.get(&n.parent.0).cloned()
             };
             let mut path = paths.get(&n.parent.0).cloned().unwrap_or_default();
-            path.push(n.p.key());
+            path.push(n.primitive.key());
             paths.insert(n.id.0, path);
             match parent_state {
                 // The parent is pruned (or unknown): the node goes with it.
@@ -432,8 +433,8 @@ impl OfflineModel {
                     states.insert(n.id.0, None);
                 }
                 Some(Some(mut m)) => {
-                    let banned = n.parent == f.current && is_banned(&n.p, &f.failed);
-                    if !banned && m.apply(&n.p).is_ok() {
+                    let banned = n.parent == f.current && is_banned(&n.primitive, &f.failed);
+                    if !banned && m.apply(&n.primitive).is_ok() {
                         states.insert(n.id.0, Some(m));
                     } else {
                         prune.push(n.id.0);
@@ -487,17 +488,17 @@ fn is_banned_object(id: &ObjectId, failed: &[FailedFact]) -> bool {
 /// pushed from anywhere (immovable is a property of the box, not of where the robot stood), or the very
 /// push that was blocked from anywhere (what blocks a box's way does not depend on where the robot stood).
 fn is_banned(p: &Primitive, failed: &[FailedFact]) -> bool {
-    let anywhere = |f: &FailedFact| match (&f.p, p) {
+    let anywhere = |f: &FailedFact| match (&f.primitive, p) {
         (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
             (a == b && f.why == FailureReason::Immovable)
-                || (f.why == FailureReason::Blocked && f.p.key() == p.key())
+                || (f.why == FailureReason::Blocked && f.primitive.key() == p.key())
         }
         _ => false,
     };
     failed.iter().any(anywhere)
         || failed.iter().filter(|f| f.here).any(|f| {
-            f.p.key() == p.key()
-                || match (&f.p, p) {
+            f.primitive.key() == p.key()
+                || match (&f.primitive, p) {
                     (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
                         a == b
                             && matches!(
@@ -974,11 +975,13 @@ fn evaluate(f: &EvaluatorFacts, costs: bool) -> Value {
             None => (None, (-1.0, false)),
             Some(mut m) => {
                 let z0 = m.robot.position_m.z;
-                match m.apply(&n.p) {
+                match m.apply(&n.primitive) {
                     Ok(e) => {
                         let rise = (m.robot.position_m.z - z0).max(0.0);
                         let progress = if costs { 0.0 } else { 0.3 * rise / goal_top };
-                        let r = progress - difficulty(n.p.skill()) - 0.01 * e.duration_s.max(0.0);
+                        let r = progress
+                            - difficulty(n.primitive.skill())
+                            - 0.01 * e.duration_s.max(0.0);
                         let max = if costs { 0.0 } else { 1.0 };
                         (Some(m), (crate::facts::cm(r.clamp(-1.0, max)), true))
                     }
@@ -1026,7 +1029,11 @@ mod tests {
     use super::*;
 
     fn failed(p: Primitive, why: FailureReason, here: bool) -> FailedFact {
-        FailedFact { p, why, here }
+        FailedFact {
+            primitive: p,
+            why,
+            here,
+        }
     }
 
     /// Issue 11, failure class 3: what failed is remembered by what failed and why, not by where the robot

@@ -421,7 +421,7 @@ fn round_key(v: f64) -> i64 {
 
 /// Evaluates primitives on one state of a model. Exact mode (public API) runs A* and records paths; search
 /// mode answers walks from a precomputed distance field and memoises the re-approach walks of L pushes.
-pub(crate) struct Evaluator<'m, 'g, 'c> {
+pub(crate) struct StateCheck<'m, 'g, 'c> {
     model: &'m SceneModel,
     grid: &'g AreaGrid,
     /// The current configuration's free cells, built on first need.
@@ -439,7 +439,7 @@ struct Route {
     path: Vec<Vec2>,
 }
 
-impl<'m, 'g, 'c> Evaluator<'m, 'g, 'c> {
+impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
     pub(crate) fn exact(model: &'m SceneModel, grid: &'g AreaGrid) -> Self {
         Self {
             model,
@@ -1117,7 +1117,7 @@ impl SceneModel {
             return self.climb(object);
         }
         let grid = self.area_grid();
-        Evaluator::exact(self, &grid).evaluate(p)
+        StateCheck::exact(self, &grid).evaluate(p)
     }
 
     /// What pushing `object` to `target` would do on the one route whose box waypoints are `box_path` (an
@@ -1130,7 +1130,7 @@ impl SceneModel {
         box_path: &[Vec2],
     ) -> Result<Effect, Infeasible> {
         let grid = self.area_grid();
-        Evaluator::exact(self, &grid).push_along(object, target, Some(box_path))
+        StateCheck::exact(self, &grid).push_along(object, target, Some(box_path))
     }
 
     /// Applies the primitive: on success the model changes as the [`Effect`] says; on failure it does not

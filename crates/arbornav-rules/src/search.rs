@@ -5,7 +5,7 @@
 //! iteratively deepened expansion and its budget share one private state type, and the pruning rules
 //! that keep the search within its budget are only correct together.
 
-use crate::feasibility::{Evaluator, WalkMemo, climb_rule};
+use crate::feasibility::{StateCheck, WalkMemo, climb_rule};
 use crate::{CLIMB_DURATION_S, SceneModel};
 use arbornav_core::{ObjectId, ObjectKind, Primitive, Rect, Side, TARGET_GRID_M, Target, Vec2};
 use serde::{Deserialize, Serialize};
@@ -271,12 +271,12 @@ fn state_key(m: &SceneModel) -> Vec<i64> {
 }
 
 /// The model's objects with one box possibly moved: the state a push would leave, without building it.
-struct Hyp<'a> {
+struct Hypothesis<'a> {
     model: &'a SceneModel,
     moved: Option<(usize, Rect)>,
 }
 
-impl Hyp<'_> {
+impl Hypothesis<'_> {
     fn footprint(&self, k: usize) -> Option<Rect> {
         match self.moved {
             Some((mk, r)) if mk == k => Some(r),
@@ -289,7 +289,7 @@ impl Hyp<'_> {
 /// in at most `max` climbs; stops after `limit` chains.
 #[allow(clippy::too_many_arguments)]
 fn chains(
-    h: &Hyp<'_>,
+    h: &Hypothesis<'_>,
     goal: usize,
     here: Vec2,
     level: f64,
@@ -315,7 +315,7 @@ fn chains(
 /// there): such a state is not searched again, which keeps a field of many low boxes from making the search
 /// exponential. Exact: a skipped state has no chain to contribute.
 struct ChainWalk<'h, 'm, 'o> {
-    h: &'h Hyp<'m>,
+    h: &'h Hypothesis<'m>,
     goal: usize,
     limit: usize,
     prefix: &'o mut Vec<usize>,
@@ -359,7 +359,7 @@ impl ChainWalk<'_, '_, '_> {
 }
 
 fn chain_exists(
-    h: &Hyp<'_>,
+    h: &Hypothesis<'_>,
     goal: usize,
     here: Vec2,
     level: f64,
@@ -382,7 +382,7 @@ fn climbs(m: &SceneModel, chain: &[usize]) -> Vec<Primitive> {
 /// Every way (up to `limit`) to finish from this state in at most `r` primitives without pushing:
 /// `[walk_to beside(X)] climb_onto X ... climb_onto goal`, with its cost.
 fn finishes(
-    ev: &mut Evaluator<'_, '_, '_>,
+    ev: &mut StateCheck<'_, '_, '_>,
     meter: &mut Meter,
     m: &SceneModel,
     goal: usize,
@@ -390,7 +390,7 @@ fn finishes(
     limit: usize,
 ) -> Vec<(Vec<Primitive>, f64)> {
     let mut out = Vec::new();
-    let h = Hyp {
+    let h = Hypothesis {
         model: m,
         moved: None,
     };
@@ -482,7 +482,7 @@ struct Child {
 /// the goal in at most `r` climbs without walking (the last layer of a bound).
 /// `None` when the meter ran out before every push was evaluated.
 fn push_children(
-    ev: &mut Evaluator<'_, '_, '_>,
+    ev: &mut StateCheck<'_, '_, '_>,
     meter: &mut Meter,
     m: &SceneModel,
     goal: usize,
@@ -507,7 +507,7 @@ fn push_children(
             let Some(size) = m.objects.get(bi).map(|o| o.footprint.size()) else {
                 continue;
             };
-            let h = Hyp {
+            let h = Hypothesis {
                 model: m,
                 moved: Some((bi, Rect::from_center(to, size.x, size.y))),
             };
@@ -590,7 +590,7 @@ impl Search<'_> {
                 }
                 self.expanded += 1;
                 let Some(node) = nodes.get(idx) else { continue };
-                let mut ev = Evaluator::for_search(&node.model, &self.grid, &mut self.memo);
+                let mut ev = StateCheck::for_search(&node.model, &self.grid, &mut self.memo);
                 let meter = &mut self.meter;
                 for (prims, cost) in
                     finishes(&mut ev, meter, &node.model, self.goal, bound - depth, limit)

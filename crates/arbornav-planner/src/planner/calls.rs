@@ -224,7 +224,7 @@ impl Episode<'_, '_> {
         Some(NodeFact {
             id,
             parent: n.parent?,
-            p: n.primitive.clone()?,
+            primitive: n.primitive.clone()?,
         })
     }
 

@@ -102,7 +102,7 @@ impl Episode<'_, '_> {
         self.failed
             .iter()
             .map(|(at, p, why)| FailedFact {
-                p: p.clone(),
+                primitive: p.clone(),
                 why: *why,
                 here: *at == current,
             })
@@ -261,7 +261,7 @@ impl Episode<'_, '_> {
         self.tree.backup(&self.planner.config.backup);
         let step = self.executed;
         self.last = Some(LastStep {
-            p: primitive.clone(),
+            primitive: primitive.clone(),
             failed: outcome.failure,
             detail: outcome.detail.clone(),
         });
