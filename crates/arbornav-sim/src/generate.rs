@@ -35,7 +35,7 @@
 //! labelling of a suite form one seeded sequence of draws, and moving any draw changes every committed
 //! suite, which `tests/suite.rs` regenerates byte for byte.
 
-use crate::env::Reference;
+use crate::reference::Reference;
 use crate::scenario::Scenario;
 use arbornav_core::{Rect, Vec2};
 use arbornav_rules::SearchBudget;
@@ -57,7 +57,7 @@ pub const MAX_COUNT: usize = 10_000;
 /// Primitive evaluations the reference planner may spend on a label (deterministic; no time limit). The
 /// same number as [`crate::REFERENCE_MAX_EVALUATIONS`], so that `scenario show` and `bench` agree with the
 /// label unless their time limit cuts them first.
-pub const LABEL_BUDGET_EVALUATIONS: u64 = crate::env::REFERENCE_MAX_EVALUATIONS;
+pub const LABEL_BUDGET_EVALUATIONS: u64 = crate::reference::REFERENCE_MAX_EVALUATIONS;
 
 /// The robot's highest step in every generated scene (the default robot's).
 const CLIMB_M: f64 = 0.25;
@@ -164,7 +164,7 @@ fn generate_with(
         max_evaluations: Some(LABEL_BUDGET_EVALUATIONS),
         time_limit: None,
     };
-    let result = crate::env::reference_plan_within(&scenario, &budget);
+    let result = crate::reference::reference_plan_within(&scenario, &budget);
     let reference = Reference::of(&result);
     let text = layout.to_toml(
         &name,

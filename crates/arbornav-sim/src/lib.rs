@@ -8,9 +8,12 @@
 //! - [`World`]: the ground truth, mirrored in a Rapier world for ray casts.
 //! - [`Perception`]: egocentric sensing with range, field of view, occlusion and seeded size noise that
 //!   shrinks with distance, plus the robot's memory (see `docs/perception.md`).
-//! - [`PerfectEnv`]: the perfect-controller [`arbornav_core::Environment`]: primitives are checked on
-//!   ground truth by the one implementation of the skill rules ([`arbornav_rules::SceneModel`]) and their
-//!   effect is set directly in the world; [`reference_plan`] is the full-information shortest plan.
+//! - [`SimEnv`]: the simulated [`arbornav_core::Environment`] (task, world, perception, clock, the
+//!   seen-objects-only guard), written once over a pluggable [`Controller`].
+//! - [`PerfectEnv`] = `SimEnv<`[`PerfectController`]`>`: primitives are checked on ground truth by the one
+//!   implementation of the skill rules ([`arbornav_rules::SceneModel`]) and their effect is set directly in
+//!   the world (`arbornav_skills::PhysicsEnv` is the same environment over the policies in physics).
+//! - [`reference_plan`]: the full-information shortest plan.
 //!
 //! Depends on rapier3d; a planner that only needs the vocabulary depends on `arbornav-core` alone.
 //!
@@ -41,16 +44,20 @@ mod error;
 pub mod generate;
 mod locomotion;
 mod perception;
+mod perfect;
+mod reference;
 mod scenario;
 mod world;
 
-pub use env::{
-    PerfectEnv, REFERENCE_MAX_EVALUATIONS, REFERENCE_TIME_LIMIT, Reference, reference_budget,
-    reference_plan, reference_plan_within,
-};
+pub use env::{ControlOutcome, Controller, SimEnv, SimState};
 pub use error::{Problem, ScenarioError};
 pub use locomotion::{Locomotion, LocomotionLimits, StepReport, VelocityCommand};
 pub use perception::{Perception, Sighting};
+pub use perfect::{PerfectController, PerfectEnv};
+pub use reference::{
+    REFERENCE_MAX_EVALUATIONS, REFERENCE_TIME_LIMIT, Reference, reference_budget, reference_plan,
+    reference_plan_within,
+};
 pub use scenario::{
     DEFAULT_BOX_MASS_KG, DEFAULT_FRICTION, DEFAULT_MAX_PRIMITIVES, DEFAULT_SENSOR_HEIGHT_M,
     MAX_WORLD_EXTENT_M, MIN_EXTENT_M, ObjectSpec, PerceptionConfig, Scenario, StartPose,

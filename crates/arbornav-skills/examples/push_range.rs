@@ -13,7 +13,7 @@
 
 use arbornav_core::{Environment, Primitive, Target, Vec2};
 use arbornav_sim::Scenario;
-use arbornav_skills::{PhysicsEnv, PolicySet};
+use arbornav_skills::{PhysicsEnv, PolicyController, PolicySet};
 
 /// (along the push, across it) metres, mass kg, friction.
 const CELLS: [(f64, f64, f64, f64); 15] = [
@@ -134,7 +134,8 @@ fn main() {
             let start = at - dir * back + lateral;
             let yaw_deg = dir.y.atan2(dir.x).to_degrees();
             let sc = scenario(size, (mass, friction), at, start, yaw_deg);
-            let mut env = PhysicsEnv::new(&sc, seed, policies.clone());
+            let mut env =
+                PhysicsEnv::with_controller(&sc, seed, PolicyController::new(policies.clone()));
             env.observe();
             let out = env.execute(&Primitive::push_to(
                 "box",

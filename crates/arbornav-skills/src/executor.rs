@@ -16,17 +16,15 @@
 //! be), left the feasible area, too high (the body could not step up), or timeout. A failed primitive leaves
 //! the world as the attempt left it. The planner sees only the task and the observations.
 
-use crate::skill::{SUBSTEPS, SkillGoal, gait_steps_up};
-use crate::train::command_of_action;
+use crate::skill::{SUBSTEPS, SkillGoal, command_of_action, gait_steps_up};
 use crate::{PHYSICS_HZ, PolicySet, SkillError};
 use arbornav_core::half_extent_along;
 use arbornav_core::{
-    Environment, FailureReason, Movability, ObjectId, ObjectKind, Observation, Primitive, Rect,
-    SkillKind, SkillOutcome, TaskSpec, Vec2, point_in_polygon,
+    FailureReason, Movability, ObjectId, ObjectKind, Primitive, Rect, SkillKind, Vec2,
+    point_in_polygon,
 };
 use arbornav_rules::{ModelObject, SceneModel};
-use arbornav_sim::{Locomotion, Perception, Scenario, VelocityCommand, World};
-use arbornav_trace::{GroundTruth, WorldSnapshot};
+use arbornav_sim::{ControlOutcome, Controller, Locomotion, SimEnv, SimState, VelocityCommand};
 use std::sync::Arc;
 
 // A push (approach, legs, reroutes, jams) and a climb (alignment, step up) are long enough to read apart;
@@ -135,18 +133,12 @@ impl From<SkillError> for Failure {
     }
 }
 
-/// The physics environment: ground truth in a Rapier [`World`] that integrates dynamics, the locomotion
-/// layer, egocentric [`Perception`], and the three skill policies.
-pub struct PhysicsEnv {
-    task: TaskSpec,
-    world: World,
+/// The policy controller: primitives carried out closed loop by the skill policies in physics, on the
+/// robot's locomotion layer.
+pub struct PolicyController {
     loco: Locomotion,
-    perception: Perception,
     policies: Arc<PolicySet>,
     config: PhysicsConfig,
-    executed: u32,
-    time_s: f64,
-    motion: Vec<WorldSnapshot>,
     steps_since_frame: u32,
     /// Set while the robot walks back into the feasible area (the area guard would stop it at once).
     guard_area_off: bool,
@@ -154,55 +146,63 @@ pub struct PhysicsEnv {
     box_starts: std::collections::BTreeMap<ObjectId, Vec2>,
 }
 
-impl PhysicsEnv {
-    /// A fresh episode of `scenario` (validated); `seed` picks the perception noise.
-    pub fn new(scenario: &Scenario, seed: u64, policies: Arc<PolicySet>) -> Self {
-        Self::with_config(scenario, seed, policies, PhysicsConfig::default())
+/// The physics environment: the simulated environment (ground truth in a Rapier [`arbornav_sim::World`]
+/// that integrates dynamics, egocentric perception) over the [`PolicyController`].
+///
+/// ```no_run
+/// # use arbornav_skills::{PhysicsEnv, PolicyController, PolicySet};
+/// # let scenario = arbornav_sim::Scenario::builtin("S1").unwrap();
+/// let env = PhysicsEnv::with_controller(&scenario, 0, PolicyController::new(PolicySet::builtin().unwrap()));
+/// ```
+pub type PhysicsEnv = SimEnv<PolicyController>;
+
+impl PolicyController {
+    /// The controller of `policies`, with the default monitoring limits.
+    pub fn new(policies: Arc<PolicySet>) -> Self {
+        Self::with_config(policies, PhysicsConfig::default())
     }
 
-    pub fn with_config(
-        scenario: &Scenario,
-        seed: u64,
-        policies: Arc<PolicySet>,
-        config: PhysicsConfig,
-    ) -> Self {
-        let world = World::new(scenario);
-        let box_starts = world
+    pub fn with_config(policies: Arc<PolicySet>, config: PhysicsConfig) -> Self {
+        Self {
+            loco: Locomotion::default(),
+            policies,
+            config,
+            steps_since_frame: 0,
+            guard_area_off: false,
+            box_starts: Default::default(),
+        }
+    }
+}
+
+impl Controller for PolicyController {
+    fn start(&mut self, state: &SimState) {
+        self.box_starts = state
+            .world
             .objects()
             .filter(|o| o.kind == ObjectKind::Box)
             .map(|o| (o.id.clone(), o.position_m))
             .collect();
-        Self {
-            task: scenario.task(),
-            world,
-            loco: Locomotion::default(),
-            perception: Perception::new(scenario, seed),
-            policies,
-            config,
-            executed: 0,
-            time_s: 0.0,
-            motion: Vec::new(),
-            steps_since_frame: 0,
-            guard_area_off: false,
-            box_starts,
+    }
+
+    fn run(&mut self, state: &mut SimState, primitive: &Primitive) -> ControlOutcome {
+        Attempt {
+            s: state,
+            c: self,
+            met: Vec::new(),
         }
+        .run(primitive)
     }
+}
 
-    /// The ground truth (read-only).
-    pub fn world(&self) -> &World {
-        &self.world
-    }
+/// One primitive being carried out: the simulation's state, the controller, and the objects the robot
+/// has not seen that it ran into.
+struct Attempt<'a> {
+    s: &'a mut SimState,
+    c: &'a mut PolicyController,
+    met: Vec<ObjectId>,
+}
 
-    /// Simulated time since the start, seconds.
-    pub fn time_s(&self) -> f64 {
-        self.time_s
-    }
-
-    /// Primitives executed so far, failed ones included.
-    pub fn executed(&self) -> u32 {
-        self.executed
-    }
-
+impl Attempt<'_> {
     /// The robot's map: the objects it has perceived, at their tracked poses, with the movability it has
     /// learned (unknown counts as movable: it has to try).
     fn map(&self) -> SceneModel {
@@ -213,12 +213,14 @@ impl PhysicsEnv {
     /// `grow_m` on every side (to walk round it with room to turn).
     fn map_with(&self, moved: Option<(&ObjectId, Vec2)>, grow_m: f64) -> SceneModel {
         let objects = self
+            .s
             .world
             .objects()
-            .filter(|o| self.perception.knows(&o.id))
+            .filter(|o| self.s.perception.knows(&o.id))
             .map(|o| match o.kind {
                 ObjectKind::Box => {
                     let movable = self
+                        .s
                         .perception
                         .remembered(&o.id)
                         .is_none_or(|m| m.movable != Movability::Immovable);
@@ -238,7 +240,7 @@ impl PhysicsEnv {
                 ObjectKind::Platform | ObjectKind::Wall => o.model(),
             })
             .collect();
-        self.world.scene_model(&self.task, objects)
+        self.s.world.scene_model(&self.s.task, objects)
     }
 
     /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns the
@@ -251,9 +253,9 @@ impl PhysicsEnv {
         goal: &SkillGoal,
         done: &SkillGoal,
     ) -> Result<Vec<ObjectId>, SkillError> {
-        self.loco.step_up = gait_steps_up(skill);
-        let obs = goal.observe(&self.world, &self.loco)?;
-        let action = self.policies.get(skill).act(&obs)?;
+        self.c.loco.step_up = gait_steps_up(skill);
+        let obs = goal.observe(&self.s.world, &self.c.loco)?;
+        let action = self.c.policies.get(skill).act(&obs)?;
         let cmd = command_of_action(&action);
         Ok(self.physics_steps(cmd, SUBSTEPS, Some(done)))
     }
@@ -265,21 +267,21 @@ impl PhysicsEnv {
         done: Option<&SkillGoal>,
     ) -> Vec<ObjectId> {
         let dt = 1.0 / PHYSICS_HZ;
-        let every = (PHYSICS_HZ / self.config.frame_hz.clamp(1.0, PHYSICS_HZ)).round() as u32;
+        let every = (PHYSICS_HZ / self.c.config.frame_hz.clamp(1.0, PHYSICS_HZ)).round() as u32;
         let mut pressed: Vec<ObjectId> = Vec::new();
         for _ in 0..n {
-            for id in self.world.step_robot(&mut self.loco, cmd, dt).pressed {
+            for id in self.s.world.step_robot(&mut self.c.loco, cmd, dt).pressed {
                 if !pressed.contains(&id) {
                     pressed.push(id);
                 }
             }
-            self.time_s += dt;
-            self.steps_since_frame += 1;
-            if self.steps_since_frame >= every.max(1) {
-                self.steps_since_frame = 0;
-                self.motion.push(self.world.snapshot(self.time_s));
+            self.s.time_s += dt;
+            self.c.steps_since_frame += 1;
+            if self.c.steps_since_frame >= every.max(1) {
+                self.c.steps_since_frame = 0;
+                self.s.motion.push(self.s.world.snapshot(self.s.time_s));
             }
-            if done.is_some_and(|g| g.reached(&self.world).unwrap_or(false)) {
+            if done.is_some_and(|g| g.reached(&self.s.world).unwrap_or(false)) {
                 break;
             }
         }
@@ -289,12 +291,12 @@ impl PhysicsEnv {
     /// Stops the body where it is when a skill ends (the locomotion layer's stand command; braking within
     /// the acceleration limit would carry a robot at walking speed a quarter metre on, off a box top).
     fn settle(&mut self) {
-        self.loco.halt();
+        self.c.loco.halt();
     }
 
     /// Whether the robot's centre is inside the feasible area.
     fn inside_area(&self) -> bool {
-        point_in_polygon(self.world.robot().position_m.xy(), &self.task.area)
+        point_in_polygon(self.s.world.robot().position_m.xy(), &self.s.task.area)
     }
 
     /// Brings a robot that stands outside the feasible area (a walk that ended a few centimetres past its
@@ -304,7 +306,7 @@ impl PhysicsEnv {
         if self.inside_area() {
             return Ok(None);
         }
-        let here = self.world.robot().position_m.xy();
+        let here = self.s.world.robot().position_m.xy();
         let outside = || {
             failure(
                 FailureReason::OutsideArea,
@@ -314,19 +316,19 @@ impl PhysicsEnv {
                 ),
             )
         };
-        let edge = nearest_on_polygon(&self.task.area, here).ok_or_else(outside)?;
+        let edge = nearest_on_polygon(&self.s.task.area, here).ok_or_else(outside)?;
         let inward = (edge - here).normalized().ok_or_else(outside)?;
         let target = [RETURN_INSIDE_M, RETURN_INSIDE_M / 2.0, 0.05]
             .iter()
             .map(|d| edge + inward * *d)
-            .find(|p| point_in_polygon(*p, &self.task.area))
+            .find(|p| point_in_polygon(*p, &self.s.task.area))
             .ok_or_else(outside)?;
-        let yaw = self.world.robot().yaw_rad;
+        let yaw = self.s.world.robot().yaw_rad;
         self.follow_unguarded(&[here, target], yaw, "the feasible area")?;
         if !self.inside_area() {
             return Err(outside());
         }
-        let p = self.world.robot().position_m;
+        let p = self.s.world.robot().position_m;
         Ok(Some(format!(
             "walked back into the feasible area from ({:.2}, {:.2}) to ({:.2}, {:.2})",
             here.x, here.y, p.x, p.y
@@ -335,8 +337,8 @@ impl PhysicsEnv {
 
     /// Checks the things a skill must end on: still inside the area, not below its level.
     fn check_safety(&self, level_z: f64) -> Result<(), Failure> {
-        let r = self.world.robot();
-        if !self.guard_area_off && !point_in_polygon(r.position_m.xy(), &self.task.area) {
+        let r = self.s.world.robot();
+        if !self.c.guard_area_off && !point_in_polygon(r.position_m.xy(), &self.s.task.area) {
             return Err(failure(
                 FailureReason::OutsideArea,
                 format!(
@@ -359,9 +361,9 @@ impl PhysicsEnv {
 
     /// [`Self::follow`] without the feasible-area guard (to walk back into the area).
     fn follow_unguarded(&mut self, path: &[Vec2], yaw_rad: f64, what: &str) -> Result<(), Failure> {
-        self.guard_area_off = true;
+        self.c.guard_area_off = true;
         let result = self.follow(path, yaw_rad, what);
-        self.guard_area_off = false;
+        self.c.guard_area_off = false;
         result
     }
 
@@ -372,23 +374,23 @@ impl PhysicsEnv {
         };
         let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
         let timeout_s = length / 0.3 + 10.0;
-        let level_z = self.world.robot().position_m.z;
+        let level_z = self.s.world.robot().position_m.z;
         let final_goal = SkillGoal::Walk {
             target: end,
             yaw_rad,
         };
-        let start_s = self.time_s;
+        let start_s = self.s.time_s;
         let mut best = f64::INFINITY;
-        let mut best_at = self.time_s;
+        let mut best_at = self.s.time_s;
         let mut seg = 0usize;
         loop {
-            if final_goal.reached(&self.world)? {
+            if final_goal.reached(&self.s.world)? {
                 return Ok(());
             }
             self.check_safety(level_z)?;
-            let here = self.world.robot().position_m.xy();
+            let here = self.s.world.robot().position_m.xy();
             let (carrot, carrot_yaw, remaining) =
-                carrot_on(path, &mut seg, here, self.config.carrot_m);
+                carrot_on(path, &mut seg, here, self.c.config.carrot_m);
             let goal = if carrot.distance(end) < 1e-6 {
                 final_goal.clone()
             } else {
@@ -397,31 +399,31 @@ impl PhysicsEnv {
                     yaw_rad: carrot_yaw,
                 }
             };
-            let yaw_err = arbornav_core::wrap_angle(yaw_rad - self.world.robot().yaw_rad).abs();
-            let d = remaining + here.distance(carrot).min(self.config.carrot_m) + 0.3 * yaw_err;
+            let yaw_err = arbornav_core::wrap_angle(yaw_rad - self.s.world.robot().yaw_rad).abs();
+            let d = remaining + here.distance(carrot).min(self.c.config.carrot_m) + 0.3 * yaw_err;
             if d < best - 0.05 {
                 best = d;
-                best_at = self.time_s;
+                best_at = self.s.time_s;
             }
             // Close to the end, in among obstacles, the walk policy may hold still a little short of the
             // pose: close enough for the skill that follows (push_to and climb_onto were trained from up to
             // 0.5 m and 0.5 rad off), so the walk counts as done.
             let close = here.distance(end) <= NEAR_END_M && yaw_err <= NEAR_END_YAW_RAD;
-            if close && self.time_s - best_at > NEAR_END_STALL_S {
+            if close && self.s.time_s - best_at > NEAR_END_STALL_S {
                 return Ok(());
             }
-            if self.time_s - best_at > self.config.stuck_after_s {
+            if self.s.time_s - best_at > self.c.config.stuck_after_s {
                 self.meet_unseen_near_robot();
                 return Err(failure(
                     FailureReason::Stuck,
                     format!(
                         "the robot got stuck {:.2} m short of {what} (no progress for {:.0} s)",
                         here.distance(end),
-                        self.config.stuck_after_s
+                        self.c.config.stuck_after_s
                     ),
                 ));
             }
-            if self.time_s - start_s > timeout_s {
+            if self.s.time_s - start_s > timeout_s {
                 return Err(failure(
                     FailureReason::Timeout,
                     format!("the robot did not reach {what} within {timeout_s:.0} s"),
@@ -436,7 +438,7 @@ impl PhysicsEnv {
         let effect = map
             .check(primitive)
             .map_err(|e| failure(e.reason, e.detail))?;
-        let here = self.world.robot().position_m.xy();
+        let here = self.s.world.robot().position_m.xy();
         let end = effect.robot.position_m.xy();
         let path = map.walk_path(here, end).unwrap_or_else(|| vec![here, end]);
         let what = match primitive.target() {
@@ -444,15 +446,16 @@ impl PhysicsEnv {
             None => "the target".to_string(),
         };
         self.follow(&path, effect.robot.yaw_rad, &what)?;
-        let p = self.world.robot().position_m;
+        let p = self.s.world.robot().position_m;
         Ok(format!("walked to ({:.2}, {:.2})", p.x, p.y))
     }
 
-    /// The nearest object whose footprint is within 3 cm of box `id`'s (its id if the robot knows it), if
-    /// any: what holds a movable box that no longer moves.
+    /// The nearest object whose footprint is within 3 cm of box `id`'s, if any: what holds a movable box
+    /// that no longer moves.
     fn touching(&self, id: &ObjectId) -> Option<String> {
-        let b = self.world.object(id)?.footprint();
-        self.world
+        let b = self.s.world.object(id)?.footprint();
+        self.s
+            .world
             .objects()
             .filter(|o| o.id != *id)
             .map(|o| {
@@ -461,44 +464,26 @@ impl PhysicsEnv {
             })
             .filter(|(gap, _)| *gap < 0.03)
             .min_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.id.cmp(&b.1.id)))
-            .map(|(_, o)| {
-                if self.perception.knows(&o.id) {
-                    o.id.to_string()
-                } else {
-                    "an unseen obstacle".to_string()
-                }
-            })
+            .map(|(_, o)| o.id.to_string())
     }
 
-    /// An object the robot has not seen that is within reach of its body now (what stopped it) is met:
-    /// in memory from the next observation on.
+    /// The objects the robot has not seen that are within reach of its body now (what stopped it): met.
     fn meet_unseen_near_robot(&mut self) {
-        let here = self.world.robot().position_m.xy();
-        let reach = self.task.robot.length_m / 2.0 + 0.3;
+        let here = self.s.world.robot().position_m.xy();
+        let reach = self.s.task.robot.length_m / 2.0 + 0.3;
         let met: Vec<ObjectId> = self
+            .s
             .world
             .objects()
-            .filter(|o| !self.perception.knows(&o.id))
+            .filter(|o| !self.s.perception.knows(&o.id))
             .filter(|o| o.footprint().distance_to_point(here) < reach)
             .map(|o| o.id.clone())
             .collect();
-        for id in met {
-            self.perception
-                .encounter(&id, &self.world, self.executed.saturating_add(1));
-        }
+        self.met.extend(met);
     }
 
-    fn run(&mut self, primitive: &Primitive) -> SkillOutcome {
-        for id in primitive.objects() {
-            if !self.perception.knows(id) {
-                return SkillOutcome::failed(
-                    FailureReason::UnknownObject,
-                    format!("the robot has not seen any object called `{id}`"),
-                    0.0,
-                );
-            }
-        }
-        let start_s = self.time_s;
+    fn run(mut self, primitive: &Primitive) -> ControlOutcome {
+        let start_s = self.s.time_s;
         // A robot left outside the feasible area (by a walk that ended just past its edge) walks back in
         // first; every skill would otherwise fail at once, with no way back.
         let result = self.return_inside().and_then(|back| {
@@ -519,11 +504,12 @@ impl PhysicsEnv {
             })
         });
         self.settle();
-        let duration_s = self.time_s - start_s;
+        let duration_s = self.s.time_s - start_s;
         match result {
-            Ok(detail) => SkillOutcome::succeeded(detail, duration_s),
-            Err(f) => SkillOutcome::failed(f.reason, f.detail, duration_s),
+            Ok(detail) => ControlOutcome::succeeded(detail, duration_s),
+            Err(f) => ControlOutcome::failed(f.reason, f.detail, duration_s),
         }
+        .met(self.met)
     }
 }
 
@@ -611,41 +597,26 @@ fn side_facing(outward: Vec2) -> arbornav_core::Side {
         .unwrap_or(arbornav_core::Side::West)
 }
 
-impl Environment for PhysicsEnv {
-    fn task(&self) -> &TaskSpec {
-        &self.task
-    }
-
-    fn observe(&mut self) -> Observation {
-        self.perception
-            .observe(&self.world, self.executed, self.time_s)
-    }
-
-    fn execute(&mut self, primitive: &Primitive) -> SkillOutcome {
-        self.motion.clear();
-        let outcome = self.run(primitive);
-        self.executed = self.executed.saturating_add(1);
-        outcome
-    }
-
-    fn goal_reached(&self) -> bool {
-        self.world.robot().standing_on.as_ref() == Some(&self.task.goal_object)
-    }
-}
-
-impl GroundTruth for PhysicsEnv {
-    fn snapshot(&self) -> Option<WorldSnapshot> {
-        Some(self.world.snapshot(self.time_s))
-    }
-
-    fn take_motion(&mut self) -> Vec<WorldSnapshot> {
-        std::mem::take(&mut self.motion)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use arbornav_core::Environment;
+    use arbornav_sim::Scenario;
+
+    fn physics(scenario: &Scenario) -> PhysicsEnv {
+        let policies = PolicySet::builtin().expect("policies");
+        PhysicsEnv::with_controller(scenario, 0, PolicyController::new(policies))
+    }
+
+    /// The environment's state and controller as one attempt, to stage a scene or call a step directly.
+    fn attempt(env: &mut PhysicsEnv) -> Attempt<'_> {
+        let (s, c) = env.parts_mut();
+        Attempt {
+            s,
+            c,
+            met: Vec::new(),
+        }
+    }
 
     #[test]
     fn carrot_moves_along_the_path() {
@@ -687,24 +658,25 @@ mod tests {
     }
 
     fn place_robot(env: &mut PhysicsEnv, x: f64, y: f64, z: f64, yaw_rad: f64) {
-        env.world.set_robot(arbornav_core::RobotState {
+        let mut a = attempt(env);
+        a.s.world.set_robot(arbornav_core::RobotState {
             position_m: arbornav_core::Vec3::new(x, y, z),
             yaw_rad,
             standing_on: None,
         });
         // Settle: one physics step at rest, so that the robot stands on what is below it.
-        env.physics_steps(VelocityCommand::default(), 5, None);
+        a.physics_steps(VelocityCommand::default(), 5, None);
     }
 
     /// A walk that ended 2 cm past the edge of the area (nothing physical marks it) left every later
     /// primitive failing at once with `outside_area`. The robot now walks back in first.
     #[test]
     fn a_robot_outside_the_area_walks_back_in_before_its_next_skill() {
-        let mut env = PhysicsEnv::new(&scene(""), 0, PolicySet::builtin().expect("policies"));
+        let mut env = physics(&scene(""));
         place_robot(&mut env, 10.02, 3.0, 0.0, std::f64::consts::PI);
         assert!(!point_in_polygon(
-            env.world.robot().position_m.xy(),
-            &env.task.area
+            env.world().robot().position_m.xy(),
+            &env.task().area
         ));
         env.observe();
         let out = env.execute(&Primitive::walk_to(arbornav_core::Target::point(8.0, 3.0)));
@@ -714,10 +686,10 @@ mod tests {
             "{out:?}"
         );
         assert!(point_in_polygon(
-            env.world.robot().position_m.xy(),
-            &env.task.area
+            env.world().robot().position_m.xy(),
+            &env.task().area
         ));
-        let p = env.world.robot().position_m;
+        let p = env.world().robot().position_m;
         assert!(p.x < 8.3, "{p:?}");
     }
 
@@ -732,11 +704,7 @@ mod tests {
             object("slot_south", "wall", [2.0, 0.7, 1.0], [3.0, 2.355]),
         );
         let boxed = object("pushed", "box", [0.6, 0.6, 0.2], [6.5, 3.0]);
-        let mut env = PhysicsEnv::new(
-            &scene(&format!("{walls}{boxed}")),
-            0,
-            PolicySet::builtin().expect("policies"),
-        );
+        let mut env = physics(&scene(&format!("{walls}{boxed}")));
         place_robot(&mut env, 5.3, 3.0, 0.0, 0.0);
         env.observe();
         let id = ObjectId::from("pushed");
@@ -747,7 +715,12 @@ mod tests {
         assert!(first.is_success(), "{first:?}");
         // Wedged in the slot (as after a long push into a corner): side contacts hold it, nothing is
         // ahead of its leading face.
-        assert!(env.world.move_object(&id, Vec2::new(3.0, 3.0)));
+        assert!(
+            env.parts_mut()
+                .0
+                .world
+                .move_object(&id, Vec2::new(3.0, 3.0))
+        );
         let out = env.execute(&Primitive::push_to(
             "pushed",
             arbornav_core::Target::point(2.4, 3.0),
@@ -771,14 +744,13 @@ mod tests {
             object("step", "box", [0.6, 0.6, 0.35], [4.9, 3.0]),
         );
         for (x, yaw) in [(4.1, 1.9), (3.9, 2.6)] {
-            let mut env =
-                PhysicsEnv::new(&scene(&tops), 0, PolicySet::builtin().expect("policies"));
+            let mut env = physics(&scene(&tops));
             // See the tops, then stand on the low box near the high one, facing away from the step.
             place_robot(&mut env, x, 3.0, 0.21, 0.0);
             env.observe();
             place_robot(&mut env, x, 3.4, 0.21, yaw);
             assert_eq!(
-                env.world.robot().standing_on.as_ref().map(|o| o.as_str()),
+                env.world().robot().standing_on.as_ref().map(|o| o.as_str()),
                 Some("low")
             );
             let out = env.execute(&Primitive::climb_onto("step"));
@@ -792,15 +764,14 @@ mod tests {
     fn long_boxes_are_pushed_to_their_target() {
         for (size, to) in [([1.4, 0.6], [4.6, 3.0]), ([0.6, 1.4], [3.0, 4.4])] {
             let boxed = object("long", "box", [size[0], size[1], 0.25], [3.2, 3.0]);
-            let mut env =
-                PhysicsEnv::new(&scene(&boxed), 0, PolicySet::builtin().expect("policies"));
+            let mut env = physics(&scene(&boxed));
             env.observe();
             let out = env.execute(&Primitive::push_to(
                 "long",
                 arbornav_core::Target::point(to[0], to[1]),
             ));
             let at = env
-                .world
+                .world()
                 .object(&ObjectId::from("long"))
                 .expect("box")
                 .position_m;
@@ -830,11 +801,27 @@ mod tests {
             boxed("north", 3.8, 3.61),
         );
         let scenario = Scenario::from_toml_str(&text, "test").expect("scenario");
-        let env = PhysicsEnv::new(&scenario, 0, PolicySet::builtin().expect("policies"));
+        let mut env = physics(&scenario);
         let id = ObjectId::from("pushed");
-        assert!(env.jammed_against(&id, Vec2::new(1.0, 0.0)).is_some());
-        assert!(env.jammed_against(&id, Vec2::new(0.0, 1.0)).is_some());
-        assert!(env.jammed_against(&id, Vec2::new(-1.0, 0.0)).is_none());
-        assert!(env.jammed_against(&id, Vec2::new(0.0, -1.0)).is_none());
+        assert!(
+            attempt(&mut env)
+                .jammed_against(&id, Vec2::new(1.0, 0.0))
+                .is_some()
+        );
+        assert!(
+            attempt(&mut env)
+                .jammed_against(&id, Vec2::new(0.0, 1.0))
+                .is_some()
+        );
+        assert!(
+            attempt(&mut env)
+                .jammed_against(&id, Vec2::new(-1.0, 0.0))
+                .is_none()
+        );
+        assert!(
+            attempt(&mut env)
+                .jammed_against(&id, Vec2::new(0.0, -1.0))
+                .is_none()
+        );
     }
 }

@@ -20,10 +20,10 @@
 //! use arbornav_core::{Environment, FailureReason, Primitive, Target};
 //! use arbornav_trace::GroundTruth;
 //! use arbornav_sim::Scenario;
-//! use arbornav_skills::{PhysicsEnv, PolicySet};
+//! use arbornav_skills::{PhysicsEnv, PolicyController, PolicySet};
 //!
 //! let scenario = Scenario::builtin("S1").unwrap();
-//! let mut env = PhysicsEnv::new(&scenario, 0, PolicySet::builtin().unwrap());
+//! let mut env = PhysicsEnv::with_controller(&scenario, 0, PolicyController::new(PolicySet::builtin().unwrap()));
 //! env.observe();
 //! // The blue box is anchored: pushing it fails, and physics says why.
 //! let out = env.execute(&Primitive::push_to("blue_box", Target::point(5.7, 5.0)));
@@ -45,7 +45,7 @@ mod skill;
 pub mod train;
 
 pub use error::SkillError;
-pub use executor::{PhysicsConfig, PhysicsEnv};
+pub use executor::{PhysicsConfig, PhysicsEnv, PolicyController};
 pub use fingerprint::simulator_fingerprint;
 pub use policy::{
     ActionSpec, EMBEDDED_POLICIES, Evaluation, ObservationSpec, Policy, PolicySet, SIDECAR_FORMAT,

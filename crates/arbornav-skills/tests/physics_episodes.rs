@@ -4,7 +4,7 @@
 use arbornav_core::{Environment, FailureReason, Primitive, SkillOutcome, Target};
 use arbornav_planner::{EpisodeEvent, Method, OfflineModel, Planner, VecSink};
 use arbornav_sim::Scenario;
-use arbornav_skills::{PhysicsEnv, PolicySet};
+use arbornav_skills::{PhysicsEnv, PolicyController, PolicySet};
 use arbornav_trace::witness;
 use std::sync::Arc;
 
@@ -14,7 +14,7 @@ fn policies() -> Arc<PolicySet> {
 
 async fn full_method(name: &str, seed: u64) -> (bool, Vec<(Primitive, SkillOutcome)>, usize) {
     let scenario = Scenario::builtin(name).expect("builtin");
-    let mut env = PhysicsEnv::new(&scenario, seed, policies());
+    let mut env = PhysicsEnv::with_controller(&scenario, seed, PolicyController::new(policies()));
     let planner = Planner::builder()
         .method(Method::Tree)
         .model(Arc::new(OfflineModel::new()))
@@ -96,7 +96,7 @@ async fn full_method_reaches_the_platform_of_s4_in_physics() {
 #[test]
 fn pushing_the_immovable_blue_box_of_s1_fails_as_immovable_in_time() {
     let scenario = Scenario::builtin("S1").expect("builtin");
-    let mut env = PhysicsEnv::new(&scenario, 0, policies());
+    let mut env = PhysicsEnv::with_controller(&scenario, 0, PolicyController::new(policies()));
     env.observe();
     let blue = env
         .world()

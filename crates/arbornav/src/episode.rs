@@ -9,7 +9,7 @@ use arbornav_planner::{
 };
 use arbornav_record::{McapRecorder, RecordingMeta};
 use arbornav_sim::{PerfectEnv, Scenario};
-use arbornav_skills::{PhysicsEnv, PolicySet};
+use arbornav_skills::{PhysicsEnv, PolicyController, PolicySet};
 use arbornav_trace::{Simulation, witness};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -119,9 +119,11 @@ impl Executor {
     pub fn environment(&self, scenario: &Scenario, seed: u64) -> Box<dyn Simulation + Send> {
         match self {
             Executor::Perfect => Box::new(PerfectEnv::new(scenario, seed)),
-            Executor::Physics(policies) => {
-                Box::new(PhysicsEnv::new(scenario, seed, policies.clone()))
-            }
+            Executor::Physics(policies) => Box::new(PhysicsEnv::with_controller(
+                scenario,
+                seed,
+                PolicyController::new(policies.clone()),
+            )),
         }
     }
 }

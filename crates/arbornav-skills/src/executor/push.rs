@@ -3,7 +3,7 @@
 
 use super::*;
 
-impl PhysicsEnv {
+impl Attempt<'_> {
     pub(super) fn push(&mut self, primitive: &Primitive) -> Result<String, Failure> {
         let Primitive::PushTo { object, .. } = primitive else {
             return Err(failure(FailureReason::InvalidTarget, "not a push"));
@@ -47,9 +47,11 @@ impl PhysicsEnv {
             ));
         }
         let end = self.box_position(object)?;
-        self.perception
-            .note_pushed(object, end - start, &self.world);
-        self.perception
+        self.s
+            .perception
+            .note_pushed(object, end - start, &self.s.world);
+        self.s
+            .perception
             .learn_movability(object, Movability::Movable);
         Ok(format!(
             "{object} moved {:.2} m to ({:.2}, {:.2})",
@@ -69,7 +71,7 @@ impl PhysicsEnv {
     /// Where the robot stands to push a box of `size` at `at` along `dir`.
     fn approach_pose(&self, size: arbornav_core::Vec3, at: Vec2, dir: Vec2) -> Vec2 {
         let half_along = half_extent_along(size.x, size.y, dir);
-        at - dir * (half_along + self.task.robot.length_m / 2.0 + APPROACH_GAP_M)
+        at - dir * (half_along + self.s.task.robot.length_m / 2.0 + APPROACH_GAP_M)
     }
 
     /// The legs (box waypoints after the start) of a push.
@@ -87,7 +89,7 @@ impl PhysicsEnv {
             return Vec::new();
         };
         let planned_legs: Vec<Vec2> = planned.iter().skip(1).copied().collect();
-        let Some(size) = self.world.object(object).map(|o| o.size_m) else {
+        let Some(size) = self.s.world.object(object).map(|o| o.size_m) else {
             return planned_legs;
         };
         let mut candidates = vec![planned_legs.clone()];
@@ -104,9 +106,10 @@ impl PhysicsEnv {
         // Routes that keep the box SWEEP_CLEARANCE_M from what it passes come first, fewest legs first
         // (every leg is a walk round the box); then the others, most clearance first.
         let others: Vec<Rect> = self
+            .s
             .world
             .objects()
-            .filter(|o| o.id != *object && self.perception.knows(&o.id))
+            .filter(|o| o.id != *object && self.s.perception.knows(&o.id))
             .map(|o| o.footprint())
             .collect();
         let mut ranked: Vec<(bool, f64, usize, usize)> = candidates
@@ -124,10 +127,10 @@ impl PhysicsEnv {
                 b.1.total_cmp(&a.1).then(a.2.cmp(&b.2)).then(a.3.cmp(&b.3))
             })
         });
-        let robot_half = self.task.robot.length_m / 2.0;
+        let robot_half = self.s.task.robot.length_m / 2.0;
         let feasible = |legs: &[Vec2]| {
             let mut at = start;
-            let mut robot = self.world.robot().position_m.xy();
+            let mut robot = self.s.world.robot().position_m.xy();
             for e in legs {
                 let Some(dir) = (*e - at).normalized() else {
                     continue;
@@ -157,7 +160,8 @@ impl PhysicsEnv {
     }
 
     fn box_position(&self, id: &ObjectId) -> Result<Vec2, Failure> {
-        self.world
+        self.s
+            .world
             .object(id)
             .map(|o| o.position_m)
             .ok_or_else(|| failure(FailureReason::UnknownObject, format!("no object `{id}`")))
@@ -165,7 +169,7 @@ impl PhysicsEnv {
 
     /// Walks to the approach pose behind the box for a push along `dir`.
     fn approach_box(&mut self, object: &ObjectId, dir: Vec2) -> Result<(), Failure> {
-        let (size, at) = match self.world.object(object) {
+        let (size, at) = match self.s.world.object(object) {
             Some(o) => (o.size_m, o.position_m),
             None => {
                 return Err(failure(
@@ -177,7 +181,7 @@ impl PhysicsEnv {
         let approach = self.approach_pose(size, at, dir);
         let yaw = dir.y.atan2(dir.x);
         let side = side_facing(dir * -1.0);
-        let here = self.world.robot().position_m.xy();
+        let here = self.s.world.robot().position_m.xy();
         // Round the box with room for the 0.70 m body to turn (a body brushing past it would shove it off
         // its corner), then straight in to the approach pose; if there is no such room, the plain path.
         let pre = approach - dir * APPROACH_RUN_IN_M;
@@ -202,10 +206,10 @@ impl PhysicsEnv {
 
     /// Turns the body on the spot to heading `yaw` within `within_rad` (at most 4 s).
     pub(super) fn turn_to(&mut self, yaw: f64, within_rad: f64) {
-        self.loco.step_up = true;
-        let max = self.loco.limits.max_yaw_rate_rad_s;
+        self.c.loco.step_up = true;
+        let max = self.c.loco.limits.max_yaw_rate_rad_s;
         for _ in 0..40 {
-            let err = arbornav_core::wrap_angle(yaw - self.world.robot().yaw_rad);
+            let err = arbornav_core::wrap_angle(yaw - self.s.world.robot().yaw_rad);
             if err.abs() <= within_rad {
                 break;
             }
@@ -220,7 +224,7 @@ impl PhysicsEnv {
     /// another direction, so that turning does not shove the box off its corner).
     fn back_off(&mut self) {
         let back = VelocityCommand::new(-0.3, 0.0, 0.0);
-        self.loco.step_up = false;
+        self.c.loco.step_up = false;
         for _ in 0..10 {
             self.physics_steps(back, SUBSTEPS, None);
         }
@@ -237,14 +241,14 @@ impl PhysicsEnv {
         };
         let leg_m = at.distance(to);
         let timeout_s = leg_m / 0.1 + 8.0;
-        let start_s = self.time_s;
+        let start_s = self.s.time_s;
         let mut best = f64::INFINITY;
-        let mut best_at = self.time_s;
+        let mut best_at = self.s.time_s;
         let mut contact_s = 0.0;
         let mut moved_since_contact = at;
-        let level_z = self.world.robot().position_m.z;
+        let level_z = self.s.world.robot().position_m.z;
         loop {
-            if goal.reached(&self.world)? {
+            if goal.reached(&self.s.world)? {
                 return Ok(());
             }
             self.check_safety(level_z)?;
@@ -252,7 +256,7 @@ impl PhysicsEnv {
             let d = b.distance(to);
             if d < best - 0.05 {
                 best = d;
-                best_at = self.time_s;
+                best_at = self.s.time_s;
             }
             let pressed = self.control_step(SkillKind::PushTo, &goal, &goal)?;
             let b_now = self.box_position(object)?;
@@ -263,7 +267,7 @@ impl PhysicsEnv {
                 moved_since_contact = b_now;
                 contact_s = 0.0;
             }
-            if contact_s >= self.config.immovable_after_s {
+            if contact_s >= self.c.config.immovable_after_s {
                 // A box jammed against another object does not move either; the robot sees what it
                 // touches, so that is not taken for an immovable box.
                 if let Some(other) = self.jammed_against(object, dir) {
@@ -278,7 +282,8 @@ impl PhysicsEnv {
                 // A box that has moved (in this push, an earlier one, or from where it stood) is movable:
                 // what holds it now is a jam, named by what touches it.
                 if self.has_moved(object, at) {
-                    self.perception
+                    self.s
+                        .perception
                         .learn_movability(object, Movability::Movable);
                     let held_by = self
                         .touching(object)
@@ -292,28 +297,29 @@ impl PhysicsEnv {
                         ),
                     ));
                 }
-                self.perception
+                self.s
+                    .perception
                     .learn_movability(object, Movability::Immovable);
                 return Err(failure(
                     FailureReason::Immovable,
                     format!(
                         "pushed {object} {} from its {side} side for {:.0} s but it did not move: it is immovable",
                         arbornav_core::compass(dir),
-                        self.config.immovable_after_s
+                        self.c.config.immovable_after_s
                     ),
                 ));
             }
-            if self.time_s - best_at > self.config.stuck_after_s {
+            if self.s.time_s - best_at > self.c.config.stuck_after_s {
                 self.meet_unseen_near_robot();
                 return Err(failure(
                     FailureReason::Stuck,
                     format!(
                         "{object} stopped {:.2} m short of its target (no progress for {:.0} s)",
-                        d, self.config.stuck_after_s
+                        d, self.c.config.stuck_after_s
                     ),
                 ));
             }
-            if self.time_s - start_s > timeout_s {
+            if self.s.time_s - start_s > timeout_s {
                 return Err(failure(
                     FailureReason::Timeout,
                     format!("{object} did not reach its target within {timeout_s:.0} s"),
@@ -322,15 +328,16 @@ impl PhysicsEnv {
         }
     }
 
-    /// The object (its id if the robot knows it) that the box `id`, pushed along `dir`, runs into: one
+    /// The object that the box `id`, pushed along `dir`, runs into: one
     /// within 3 cm of its leading face and overlapping it across the push, if any. An object touching the
     /// box from the side does not hold it (box rotations are locked, and a side contact pushes across
     /// the push, not against it).
     pub(super) fn jammed_against(&self, id: &ObjectId, dir: Vec2) -> Option<String> {
-        let b = self.world.object(id)?.footprint();
+        let b = self.s.world.object(id)?.footprint();
         let along_x = dir.x.abs() >= dir.y.abs();
         let forward = if along_x { dir.x } else { dir.y } >= 0.0;
-        self.world
+        self.s
+            .world
             .objects()
             .filter(|o| o.id != *id)
             .find(|o| {
@@ -345,27 +352,23 @@ impl PhysicsEnv {
                 let across = if along_x { s.y } else { s.x };
                 across < 0.0 && (-0.05..0.03).contains(&(face - lead))
             })
-            .map(|o| {
-                if self.perception.knows(&o.id) {
-                    o.id.to_string()
-                } else {
-                    "an unseen obstacle".to_string()
-                }
-            })
+            .map(|o| o.id.to_string())
     }
 
     /// Whether box `id` is known to move: it has moved more than 3 cm from `push_from` (where this push
     /// started), from where it stood at the start of the episode, or a push has moved it before.
     fn has_moved(&self, id: &ObjectId, push_from: Vec2) -> bool {
-        let Some(now) = self.world.object(id).map(|o| o.position_m) else {
+        let Some(now) = self.s.world.object(id).map(|o| o.position_m) else {
             return false;
         };
         now.distance(push_from) > 0.03
             || self
+                .c
                 .box_starts
                 .get(id)
                 .is_some_and(|start| now.distance(*start) > 0.03)
             || self
+                .s
                 .perception
                 .remembered(id)
                 .is_some_and(|m| m.movable == Movability::Movable)
