@@ -48,9 +48,9 @@ mod tree;
 pub use error::{PlannerError, Spent};
 // The trace is the planner's output: its types are re-exported so that an embedder needs one import.
 pub use arbornav_trace::{
-    AdvisorDecision, ArboristEdit, Branch, Cognition, EpisodeEvent, EpisodeSummary, EventSink,
-    LlmCallRecord, LogLevel, Method, NodeId, NodeSnapshot, NodeStatus, NullSink, RoleStats,
-    TimedEvent, TreeSnapshot, VecSink,
+    AdvisorDecision, ArboristEdit, Branch, Cognition, EndReason, EpisodeEvent, EpisodeSummary,
+    EventSink, LlmCallRecord, LlmRole, LogLevel, Method, NodeId, NodeSnapshot, NodeStatus,
+    NullSink, RoleStats, TimedEvent, TreeSnapshot, VecSink,
 };
 pub use facts::{
     AdvisorFacts, ArboristFacts, CellRule, DerivedFacts, EvaluatorFacts, FailedFact, GapFact,
@@ -58,5 +58,5 @@ pub use facts::{
 };
 pub use offline::{OFFLINE_MODEL_ID, OfflineModel};
 pub use planner::{Planner, PlannerBuilder, PlannerConfig, ProposalMode};
-pub use roles::{LlmRole, PromptVersion, REASONING_FIELD};
+pub use roles::{PromptVersion, REASONING_FIELD, system_prompt};
 pub use tree::{Aggregator, BackupParams, MergeReport, OpenEnd, PrimitiveTree, TreeNode};

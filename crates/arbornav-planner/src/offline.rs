@@ -33,12 +33,12 @@ use crate::facts::{
     AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts,
 };
 use crate::looks::{LOOK_MIN_CELLS, LOOK_OVERHEAD_S, grid_points, look_walks, revealed, weighted};
-use crate::roles::LlmRole;
 use arbornav_core::{FailureReason, ObjectId, Primitive, Side, SkillKind, Target, Vec2};
 use arbornav_llm::{
     BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage,
 };
 use arbornav_rules::{Plan, SceneModel, SearchLimits, candidate_primitives, shortest_plans};
+use arbornav_trace::LlmRole;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};

@@ -11,8 +11,8 @@ use crate::facts::{
     SceneFacts, skill_library,
 };
 use crate::roles::{
-    AnswerChecker, LlmRole, PromptVersion, SchemaOptions, answer_schema_with, check_advice,
-    check_edit, check_proposals, check_ratings,
+    AnswerChecker, PromptVersion, SchemaOptions, answer_schema_with, check_advice, check_edit,
+    check_proposals, check_ratings,
 };
 use crate::tree::{Aggregator, BackupParams, PrimitiveTree};
 use arbornav_core::{
@@ -20,11 +20,11 @@ use arbornav_core::{
     SkillOutcome, TaskSpec,
 };
 use arbornav_llm::{ChatModel, ChatRequest, ChatResponse, CostLedger, LlmError, Message, Pricing};
-use arbornav_trace::NodeId;
 use arbornav_trace::{
     AdvisorDecision, ArboristEdit, Cognition, EpisodeEvent, EpisodeSummary, EventSink,
     LlmCallRecord, LogLevel, Method, RoleStats, TimedEvent,
 };
+use arbornav_trace::{EndReason, LlmRole, NodeId};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -465,8 +465,8 @@ fn request_seed(seed: u64, index: u64) -> u64 {
 }
 
 /// The end reason of an episode whose environment failed ([`Environment::fault`]).
-fn environment_failed(fault: &str) -> String {
-    format!("environment failed: {fault}")
+fn environment_failed(fault: &str) -> EndReason {
+    EndReason::EnvironmentFailed(fault.to_owned())
 }
 
 /// The reward the planner assumes for a node the evaluator did not rate.

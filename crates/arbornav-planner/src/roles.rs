@@ -11,8 +11,8 @@
 use crate::facts::SceneFacts;
 use crate::tree::PrimitiveTree;
 use arbornav_core::{ObjectId, Primitive, SkillKind};
-use arbornav_trace::NodeId;
 use arbornav_trace::{ArboristEdit, Branch, Cognition};
+use arbornav_trace::{LlmRole, NodeId};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};
@@ -87,69 +87,20 @@ impl std::str::FromStr for PromptVersion {
     }
 }
 
-/// A language-model role of the planner.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LlmRole {
-    /// Proposes K alternative plans (§3.1).
-    Proposer,
-    /// Rates new nodes: reward r(n) and executability (§3.1).
-    Evaluator,
-    /// Recognises failure / new object / revaluation after a step and decides whether to replan (§3.3).
-    Advisor,
-    /// Edits the tree from the advisor's suggestion (§3.3).
-    Arborist,
-}
-
-impl LlmRole {
-    pub const ALL: [LlmRole; 4] = [
-        LlmRole::Proposer,
-        LlmRole::Evaluator,
-        LlmRole::Advisor,
-        LlmRole::Arborist,
-    ];
-
-    /// The role's name: the request label, the schema name and the key of per-role statistics.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            LlmRole::Proposer => "proposer",
-            LlmRole::Evaluator => "evaluator",
-            LlmRole::Advisor => "advisor",
-            LlmRole::Arborist => "arborist",
-        }
-    }
-
-    /// The role named `s`, as found in a request's schema name.
-    pub fn from_name(s: &str) -> Option<LlmRole> {
-        LlmRole::ALL.into_iter().find(|r| r.as_str() == s)
-    }
-
-    /// The system message of the role in prompts v1.
-    pub fn system_prompt(self) -> &'static str {
-        match self {
+/// The system message of `role` in prompts `version`. `costs`: the evaluator is asked for ratings as costs
+/// in [-1, 0] (the default backup, [`crate::BackupParams::rates_costs`]) rather than in [-1, 1].
+pub fn system_prompt(role: LlmRole, version: PromptVersion, costs: bool) -> &'static str {
+    match version {
+        PromptVersion::V1 => match role {
             LlmRole::Proposer => PROPOSER_SYSTEM,
             LlmRole::Evaluator => EVALUATOR_SYSTEM,
             LlmRole::Advisor => ADVISOR_SYSTEM,
             LlmRole::Arborist => ARBORIST_SYSTEM,
-        }
-    }
-
-    /// The system message of the role in `version`. `costs`: the evaluator is asked for ratings as costs
-    /// in [-1, 0] (the default backup, [`crate::BackupParams::rates_costs`]) rather than in [-1, 1].
-    pub fn system_prompt_for(self, version: PromptVersion, costs: bool) -> &'static str {
-        match version {
-            PromptVersion::V1 => self.system_prompt(),
-            PromptVersion::V2 => V2_PROMPTS.of(self, costs),
-            PromptVersion::V3 => V3_PROMPTS.of(self, costs),
-            PromptVersion::V4 => V4_PROMPTS.of(self, costs),
-            PromptVersion::V5 => V5_PROMPTS.of(self, costs),
-        }
-    }
-}
-
-impl std::fmt::Display for LlmRole {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
+        },
+        PromptVersion::V2 => V2_PROMPTS.of(role, costs),
+        PromptVersion::V3 => V3_PROMPTS.of(role, costs),
+        PromptVersion::V4 => V4_PROMPTS.of(role, costs),
+        PromptVersion::V5 => V5_PROMPTS.of(role, costs),
     }
 }
 

@@ -5,8 +5,8 @@
 mod common;
 
 use arbornav_planner::{
-    Aggregator, EpisodeEvent, EpisodeSummary, Method, OfflineModel, Planner, PlannerBuilder,
-    PlannerError, ProposalMode, VecSink,
+    Aggregator, EpisodeEvent, EpisodeSummary, LlmRole, Method, OfflineModel, Planner,
+    PlannerBuilder, PlannerError, ProposalMode, VecSink,
 };
 use std::sync::Arc;
 
@@ -77,7 +77,7 @@ async fn parallel_proposals_ask_k_requests() {
         .0
         .iter()
         .take_while(|e| !matches!(e.event, EpisodeEvent::Executed { .. }))
-        .filter(|e| matches!(&e.event, EpisodeEvent::LlmCall(c) if c.role == "proposer"))
+        .filter(|e| matches!(&e.event, EpisodeEvent::LlmCall(c) if c.role == LlmRole::Proposer))
         .count();
     assert_eq!(first_proposals, 3);
 }

@@ -7,7 +7,7 @@
 mod common;
 
 use arbornav_core::{Environment, FailureReason, Observation, Primitive, SkillOutcome, TaskSpec};
-use arbornav_planner::{EpisodeEvent, Method, OfflineModel, Planner, VecSink};
+use arbornav_planner::{EndReason, EpisodeEvent, Method, OfflineModel, Planner, VecSink};
 use std::sync::Arc;
 
 /// The small perfect-controller world whose controller breaks at its `fail_at`-th execute call (or whose
@@ -81,7 +81,10 @@ fn executed(sink: &VecSink) -> usize {
 async fn a_fault_in_execute_ends_the_episode_after_that_primitive() {
     let (summary, sink) = run(false, 2).await;
     assert!(!summary.success);
-    assert_eq!(summary.end_reason, "environment failed: motor 3 overheated");
+    assert_eq!(
+        summary.end_reason,
+        EndReason::EnvironmentFailed("motor 3 overheated".into())
+    );
     assert_eq!(summary.plan_length, 2);
     assert_eq!(executed(&sink), 2);
     assert!(matches!(
@@ -93,11 +96,17 @@ async fn a_fault_in_execute_ends_the_episode_after_that_primitive() {
 #[tokio::test]
 async fn a_fault_in_observe_ends_the_episode_at_once() {
     let (first, _) = run(true, 1).await;
-    assert_eq!(first.end_reason, "environment failed: camera unplugged");
+    assert_eq!(
+        first.end_reason,
+        EndReason::EnvironmentFailed("camera unplugged".into())
+    );
     assert_eq!(first.plan_length, 0);
     let (later, sink) = run(true, 3).await;
     assert!(!later.success);
-    assert_eq!(later.end_reason, "environment failed: camera unplugged");
+    assert_eq!(
+        later.end_reason,
+        EndReason::EnvironmentFailed("camera unplugged".into())
+    );
     assert_eq!(later.plan_length, 2);
     assert_eq!(executed(&sink), 2);
 }

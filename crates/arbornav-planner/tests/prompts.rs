@@ -27,7 +27,7 @@ async fn first_calls(version: PromptVersion) -> BTreeMap<String, LlmCallRecord> 
     let mut out = BTreeMap::new();
     for e in sink.0 {
         if let EpisodeEvent::LlmCall(c) = e.event {
-            out.entry(c.role.clone()).or_insert(c);
+            out.entry(c.role.to_string()).or_insert(c);
         }
     }
     out
@@ -89,7 +89,7 @@ fn the_docs_show_the_v5_system_prompts_verbatim() {
     ))
     .unwrap();
     for role in LlmRole::ALL {
-        let prompt = role.system_prompt_for(PromptVersion::V5, true);
+        let prompt = arbornav_planner::system_prompt(role, PromptVersion::V5, true);
         let (own, frame) = prompt.split_once("\n\nWORLD.").unwrap();
         assert!(
             docs.contains(own),

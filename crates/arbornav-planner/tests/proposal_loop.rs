@@ -5,7 +5,7 @@
 mod common;
 
 use arbornav_llm::{BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, Usage};
-use arbornav_planner::{EpisodeEvent, Method, OfflineModel, Planner, VecSink};
+use arbornav_planner::{EndReason, EpisodeEvent, Method, OfflineModel, Planner, VecSink};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -132,12 +132,11 @@ async fn exploring_plans_that_run_are_not_stalls() {
             |e| matches!(&e.event, EpisodeEvent::Executed { outcome, .. } if outcome.is_success()),
         )
         .count();
-    assert!(
-        !summary.end_reason.contains("gave up"),
-        "{} after {walks} successful walks",
-        summary.end_reason
+    assert_eq!(
+        summary.end_reason,
+        EndReason::BudgetExhausted,
+        "after {walks} successful walks"
     );
-    assert_eq!(summary.end_reason, "primitive budget exhausted");
     assert_eq!(summary.plan_length, 10);
 }
 
@@ -157,8 +156,9 @@ async fn proposals_without_an_executable_plan_end_the_episode() {
     let mut env = common::s1();
     let mut sink = VecSink::default();
     let summary = planner.run_episode(&mut env, &mut sink).await.unwrap();
+    assert_eq!(summary.end_reason, EndReason::GaveUp { proposals: 3 });
     assert_eq!(
-        summary.end_reason,
+        summary.end_reason.to_string(),
         "planner gave up: no executable plan after 3 proposals in a row"
     );
     assert_eq!(summary.plan_length, 0);

@@ -419,7 +419,7 @@ fn flat_record<'py>(py: Python<'py>, line: &EpisodeLine) -> PyResult<Bound<'py, 
     d.set_item("cost_usd", s.cost_usd)?;
     d.set_item("sim_time_s", s.sim_time_s)?;
     d.set_item("wall_time_s", s.wall_time_s)?;
-    d.set_item("end_reason", &s.end_reason)?;
+    d.set_item("end_reason", s.end_reason.to_string())?;
     d.set_item("mcap", line.mcap.as_deref())?;
     Ok(d)
 }

@@ -69,8 +69,8 @@ fn round_trip_gives_back_every_event_llm_call_and_primitive() {
         .collect();
     assert_eq!(read, executed);
     assert_eq!(
-        ep.summary.as_ref().map(|s| s.end_reason.as_str()),
-        Some("goal reached")
+        ep.summary.as_ref().map(|s| &s.end_reason),
+        Some(&arbornav_trace::EndReason::GoalReached)
     );
     assert_eq!(ep.task().map(|t| t.name.as_str()), Some("S1"));
     assert_eq!(ep.message_counts, expected_counts(&trace));

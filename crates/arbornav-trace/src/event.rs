@@ -22,6 +22,138 @@ impl fmt::Display for NodeId {
     }
 }
 
+/// A language-model role of the planner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LlmRole {
+    /// Proposes K alternative plans (§3.1).
+    Proposer,
+    /// Rates new nodes: reward r(n) and executability (§3.1).
+    Evaluator,
+    /// Recognises failure / new object / revaluation after a step and decides whether to replan (§3.3).
+    Advisor,
+    /// Edits the tree from the advisor's suggestion (§3.3).
+    Arborist,
+}
+
+impl LlmRole {
+    pub const ALL: [LlmRole; 4] = [
+        LlmRole::Proposer,
+        LlmRole::Evaluator,
+        LlmRole::Advisor,
+        LlmRole::Arborist,
+    ];
+
+    /// The role's name: the request label, the schema name and the key of per-role statistics.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LlmRole::Proposer => "proposer",
+            LlmRole::Evaluator => "evaluator",
+            LlmRole::Advisor => "advisor",
+            LlmRole::Arborist => "arborist",
+        }
+    }
+
+    /// The role named `s`, as found in a request's schema name.
+    pub fn from_name(s: &str) -> Option<LlmRole> {
+        LlmRole::ALL.into_iter().find(|r| r.as_str() == s)
+    }
+}
+
+impl fmt::Display for LlmRole {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Why an episode ended. In files it is the sentence its [`fmt::Display`] writes ("goal reached",
+/// "planner gave up: no executable plan after 3 proposals in a row"); a sentence this version does not
+/// write (a recording from another one) is read back as [`EndReason::Other`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum EndReason {
+    /// The robot stands on the goal.
+    GoalReached,
+    /// The task's primitive budget is spent.
+    BudgetExhausted,
+    /// The language model could not be reached (calls kept failing).
+    ModelUnavailable,
+    /// The method does not replan and its one plan is used up.
+    NoPlanLeft,
+    /// This many proposals in a row left no executable plan.
+    GaveUp { proposals: u32 },
+    /// The environment reported a fault ([`arbornav_core::Environment::fault`]): its message.
+    EnvironmentFailed(String),
+    /// A reason written by another version of arbornav, as written.
+    Other(String),
+}
+
+impl EndReason {
+    /// Whether the episode ended on the goal.
+    pub fn is_goal(&self) -> bool {
+        *self == EndReason::GoalReached
+    }
+}
+
+const GAVE_UP: (&str, &str) = (
+    "planner gave up: no executable plan after ",
+    " proposals in a row",
+);
+const ENVIRONMENT_FAILED: &str = "environment failed: ";
+
+impl fmt::Display for EndReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EndReason::GoalReached => f.write_str("goal reached"),
+            EndReason::BudgetExhausted => f.write_str("primitive budget exhausted"),
+            EndReason::ModelUnavailable => f.write_str("the language model is unavailable"),
+            EndReason::NoPlanLeft => f.write_str("no plan left and the method does not replan"),
+            EndReason::GaveUp { proposals } => write!(f, "{}{proposals}{}", GAVE_UP.0, GAVE_UP.1),
+            EndReason::EnvironmentFailed(fault) => write!(f, "{ENVIRONMENT_FAILED}{fault}"),
+            EndReason::Other(text) => f.write_str(text),
+        }
+    }
+}
+
+impl From<&str> for EndReason {
+    /// The reason a sentence names (the inverse of [`fmt::Display`]); any other sentence is
+    /// [`EndReason::Other`].
+    fn from(s: &str) -> Self {
+        let fixed = [
+            EndReason::GoalReached,
+            EndReason::BudgetExhausted,
+            EndReason::ModelUnavailable,
+            EndReason::NoPlanLeft,
+        ];
+        if let Some(r) = fixed.into_iter().find(|r| r.to_string() == s) {
+            return r;
+        }
+        if let Some(n) = s
+            .strip_prefix(GAVE_UP.0)
+            .and_then(|rest| rest.strip_suffix(GAVE_UP.1))
+            .and_then(|n| n.parse().ok())
+        {
+            return EndReason::GaveUp { proposals: n };
+        }
+        match s.strip_prefix(ENVIRONMENT_FAILED) {
+            Some(fault) => EndReason::EnvironmentFailed(fault.to_string()),
+            None => EndReason::Other(s.to_string()),
+        }
+    }
+}
+
+impl Serialize for EndReason {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for EndReason {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = std::borrow::Cow::<str>::deserialize(d)?;
+        Ok(EndReason::from(text.as_ref()))
+    }
+}
+
 /// The five planning methods of the paper's Table 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -170,8 +302,7 @@ pub struct ArboristEdit {
 /// One language-model call as the planner made it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LlmCallRecord {
-    /// "proposer", "evaluator", "advisor" or "arborist".
-    pub role: String,
+    pub role: LlmRole,
     pub request: ChatRequest,
     /// `None` when the call failed.
     pub response: Option<ChatResponse>,
@@ -207,8 +338,8 @@ pub struct EpisodeSummary {
     pub cost_usd: f64,
     pub sim_time_s: f64,
     pub wall_time_s: f64,
-    /// Why the episode ended ("goal reached", "primitive budget exhausted", "planner gave up: ...").
-    pub end_reason: String,
+    /// Why the episode ended.
+    pub end_reason: EndReason,
 }
 
 /// One event of an episode's trace.
@@ -275,4 +406,37 @@ pub struct TimedEvent {
     /// Simulated time since the episode started, seconds.
     pub time_s: f64,
     pub event: EpisodeEvent,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn end_reasons_read_back_as_written() {
+        let all = [
+            EndReason::GoalReached,
+            EndReason::BudgetExhausted,
+            EndReason::ModelUnavailable,
+            EndReason::NoPlanLeft,
+            EndReason::GaveUp { proposals: 3 },
+            EndReason::EnvironmentFailed("camera unplugged".into()),
+            EndReason::Other("stopped by the operator".into()),
+        ];
+        for reason in all {
+            let json = serde_json::to_string(&reason).unwrap();
+            assert_eq!(json, serde_json::to_string(&reason.to_string()).unwrap());
+            assert_eq!(serde_json::from_str::<EndReason>(&json).unwrap(), reason);
+        }
+        assert_eq!(
+            EndReason::from("planner gave up: no executable plan after x proposals in a row"),
+            EndReason::Other(
+                "planner gave up: no executable plan after x proposals in a row".into()
+            )
+        );
+        assert_eq!(
+            serde_json::to_string(&LlmRole::Arborist).unwrap(),
+            "\"arborist\""
+        );
+    }
 }

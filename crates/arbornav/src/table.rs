@@ -502,6 +502,7 @@ impl SuiteTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use arbornav_planner::EndReason;
 
     fn ep(
         scenario: &str,
@@ -522,7 +523,11 @@ mod tests {
             cost_usd: cost,
             sim_time_s: 0.0,
             wall_time_s: 0.0,
-            end_reason: String::new(),
+            end_reason: if success {
+                EndReason::GoalReached
+            } else {
+                EndReason::BudgetExhausted
+            },
         }
     }
 

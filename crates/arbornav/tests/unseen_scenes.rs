@@ -174,7 +174,10 @@ async fn an_unseen_goal_behind_a_closed_gap_is_reached_by_clearing_the_gap() {
 async fn proposals_are_offered_as_the_tree_holds_them() {
     let (summary, executed) = run(&suite_scene("l5-s2026-037.toml"), 1).await;
     assert!(
-        !summary.end_reason.contains("no executable plan"),
+        !matches!(
+            summary.end_reason,
+            arbornav::planner::EndReason::GaveUp { .. }
+        ),
         "{}: {executed:?}",
         summary.end_reason
     );
@@ -239,7 +242,10 @@ async fn the_box_in_the_gap_is_found_among_nearer_ones_and_the_walk_through_it_i
     }
     let (summary, executed) = run(&suite_scene("l4-s2026-036.toml"), 0).await;
     assert!(
-        !summary.end_reason.contains("no executable plan"),
+        !matches!(
+            summary.end_reason,
+            arbornav::planner::EndReason::GaveUp { .. }
+        ),
         "{}: {executed:?}",
         summary.end_reason
     );

@@ -70,7 +70,7 @@ impl Episode<'_, '_> {
                 }
                 let raw = response.text.clone();
                 self.emit(EpisodeEvent::LlmCall(LlmCallRecord {
-                    role: name.to_owned(),
+                    role,
                     request,
                     response: Some(response),
                     error: None,
@@ -114,7 +114,7 @@ impl Episode<'_, '_> {
                     }
                 }
                 self.emit(EpisodeEvent::LlmCall(LlmCallRecord {
-                    role: name.to_owned(),
+                    role,
                     request,
                     response: None,
                     error: Some(error.clone()),

@@ -81,7 +81,7 @@ impl Episode<'_, '_> {
 
     /// The role's system message in the configured prompts.
     pub(super) fn system(&self, role: LlmRole) -> &'static str {
-        role.system_prompt_for(self.cfg().prompts, self.cfg().backup.rates_costs())
+        crate::system_prompt(role, self.cfg().prompts, self.cfg().backup.rates_costs())
     }
 
     /// The role's answer schema in the configured prompts.
@@ -113,7 +113,7 @@ impl Episode<'_, '_> {
     pub(super) async fn run<E: Environment + ?Sized>(
         &mut self,
         env: &mut E,
-    ) -> Result<String, PlannerError> {
+    ) -> Result<EndReason, PlannerError> {
         let method = self.cfg().method;
         self.observe(env);
         if let Some(fault) = env.fault() {
@@ -134,23 +134,21 @@ impl Episode<'_, '_> {
             // Once the model is unavailable no call can help: end now rather than after the episode's
             // remaining calls have failed too (each one a full round of the client's retries).
             if self.model_failure.is_some() {
-                return Ok("the language model is unavailable".into());
+                return Ok(EndReason::ModelUnavailable);
             }
             if env.goal_reached() {
-                return Ok("goal reached".into());
+                return Ok(EndReason::GoalReached);
             }
             if self.executed >= self.task.max_primitives {
-                return Ok("primitive budget exhausted".into());
+                return Ok(EndReason::BudgetExhausted);
             }
             let skeleton = self.tree.select();
             let Some(&next) = skeleton.first() else {
                 if method == Method::WithoutReplan {
-                    return Ok("no plan left and the method does not replan".into());
+                    return Ok(EndReason::NoPlanLeft);
                 }
                 if stalls >= self.cfg().max_stalls {
-                    return Ok(format!(
-                        "planner gave up: no executable plan after {stalls} proposals in a row"
-                    ));
+                    return Ok(EndReason::GaveUp { proposals: stalls });
                 }
                 self.replanned("no executable plan left");
                 match self.grow(k, None).await? {
@@ -164,10 +162,10 @@ impl Episode<'_, '_> {
                 return Ok(environment_failed(&fault));
             }
             if env.goal_reached() {
-                return Ok("goal reached".into());
+                return Ok(EndReason::GoalReached);
             }
             if self.executed >= self.task.max_primitives {
-                return Ok("primitive budget exhausted".into());
+                return Ok(EndReason::BudgetExhausted);
             }
             self.observe(env);
             if let Some(fault) = env.fault() {

@@ -213,7 +213,7 @@ pub fn llm(role: &str, answer: &str, ok: bool, ms: u64) -> LlmCallRecord {
         attempts: 1,
     });
     LlmCallRecord {
-        role: role.into(),
+        role: arbornav_trace::LlmRole::from_name(role).expect("a role name"),
         request,
         response,
         error: (!ok).then(|| "HTTP 503 Service Unavailable after 3 attempts".to_string()),

@@ -553,7 +553,7 @@ fn render_episodes(
                 s.replans,
                 s.cost_usd * 100.0,
                 s.sim_time_s,
-                esc(&s.end_reason)
+                esc(&s.end_reason.to_string())
             );
             match (details.get(i).and_then(|d| d.as_ref()), &e.recording) {
                 (Some(z), _) => {
@@ -727,7 +727,7 @@ fn timeline(h: &mut String, sid: &str, ep: &RecordedEpisode) {
                 let _ = write!(
                     h,
                     "<b>{}</b> · {tokens} · ${:.4} · {latency}{}",
-                    esc(&c.role),
+                    esc(c.role.as_str()),
                     c.cost_usd,
                     c.error
                         .as_ref()
