@@ -266,16 +266,22 @@ pub fn point_in_polygon(p: Vec2, poly: &[Vec2]) -> bool {
     inside
 }
 
-/// Distance from `p` to the segment `a`–`b`.
-pub fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+/// The point of the segment `a`–`b` nearest to `p`, and where it lies on it (0 at `a`, 1 at `b`; 0 for a
+/// segment of no length).
+pub fn nearest_on_segment(p: Vec2, a: Vec2, b: Vec2) -> (Vec2, f64) {
     let ab = b - a;
     let len2 = ab.dot(ab);
-    let t = if len2 <= 0.0 {
-        0.0
-    } else {
+    let t = if len2 > 0.0 {
         ((p - a).dot(ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
     };
-    p.distance(a + ab * t)
+    (a + ab * t, t)
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+pub fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    p.distance(nearest_on_segment(p, a, b).0)
 }
 
 /// Distance from `p` to the boundary of the polygon `poly`.

@@ -40,7 +40,7 @@ mod task;
 pub use env::Environment;
 pub use geometry::{
     Rect, Side, Vec2, Vec3, compass, distance_to_polygon_boundary, distance_to_segment,
-    half_extent_along, point_in_polygon, wrap_angle,
+    half_extent_along, nearest_on_segment, point_in_polygon, wrap_angle,
 };
 pub use ids::ObjectId;
 pub use object::{COLOUR_NAMES, Movability, ObjectKind, PerceivedObject, colour_rgb, parse_colour};

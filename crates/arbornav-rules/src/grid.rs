@@ -10,6 +10,9 @@
 //!
 //! This module never allocates per cell more than a distance and a parent, and never panics on odd input:
 //! non-finite areas give a grid with no free cell.
+//!
+//! It stays one file (about 720 lines): the area grid, the occupancy over it and the searches share one
+//! cell indexing and one packed priority key, and a change to either must be read against both searches.
 
 use arbornav_core::{Rect, Vec2};
 use std::cell::RefCell;
@@ -223,14 +226,7 @@ pub(crate) fn polygon_probe(p: Vec2, poly: &[Vec2]) -> Option<(bool, f64)> {
     for &b in poly {
         let a = prev;
         prev = b;
-        let ab = b - a;
-        let len2 = ab.dot(ab);
-        let t = if len2 > 0.0 {
-            ((p - a).dot(ab) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let q = a + ab * t - p;
+        let q = arbornav_core::nearest_on_segment(p, a, b).0 - p;
         d2 = d2.min(q.dot(q));
         if (a.y > p.y) != (b.y > p.y) {
             let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);

@@ -524,15 +524,7 @@ fn carrot_on(path: &[Vec2], seg: &mut usize, here: Vec2, ahead_m: f64) -> (Vec2,
     // Nearest point on the path from the current segment on (a few segments ahead at most).
     let mut best = (f64::INFINITY, *seg, 0.0);
     for k in *seg..(n - 1).min(*seg + 30) {
-        let (a, b) = (path[k], path[k + 1]);
-        let ab = b - a;
-        let l2 = ab.dot(ab);
-        let t = if l2 > 0.0 {
-            ((here - a).dot(ab) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let p = a + ab * t;
+        let (p, t) = arbornav_core::nearest_on_segment(here, path[k], path[k + 1]);
         let d = p.distance(here);
         if d < best.0 {
             best = (d, k, t);
@@ -574,17 +566,7 @@ fn nearest_on_polygon(polygon: &[Vec2], p: Vec2) -> Option<Vec2> {
         return None;
     }
     (0..n)
-        .map(|k| {
-            let (a, b) = (polygon[k], polygon[(k + 1) % n]);
-            let ab = b - a;
-            let l2 = ab.dot(ab);
-            let t = if l2 > 0.0 {
-                ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            a + ab * t
-        })
+        .map(|k| arbornav_core::nearest_on_segment(p, polygon[k], polygon[(k + 1) % n]).0)
         .min_by(|x, y| x.distance(p).total_cmp(&y.distance(p)))
 }
 
