@@ -1,10 +1,14 @@
 //! The subcommands other than the benchmark.
 
-use crate::{RunArgs, build_model, load_scenario, planner_options};
 use anyhow::{Context, Result};
+use arbornav::ExecutorKind;
+use arbornav::backend::{ModelArgs, build_model};
+use arbornav::options::{PlannerArgs, load_scenario, planner_options};
+use arbornav::planner::Method;
 use arbornav::planner::{EpisodeEvent, EventSink, TimedEvent};
 use arbornav::record::{McapRecorder, timeline_line};
 use arbornav::sim::Scenario;
+use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -175,6 +179,43 @@ impl EventSink for PrintSink {
             l.on_event(event);
         }
     }
+}
+
+/// The options of `arbornav run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// A built-in scenario name (S1..S4) or a scenario file.
+    #[arg(long, default_value = "S1")]
+    scenario: String,
+    /// The method: without_replan, step_based, failure_based, cognition_based or tree (also: ours).
+    #[arg(long, default_value = "tree")]
+    method: Method,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Record the episode to this MCAP file.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Print the events as JSON Lines instead of a readable timeline.
+    #[arg(long)]
+    json: bool,
+    /// What executes the primitives: perfect or physics (the learned skill policies in Rapier; the
+    /// recording then plays the motion back at the physics' sampling rate).
+    #[arg(long, default_value = "perfect")]
+    executor: ExecutorKind,
+    /// Serve the episode live over the Foxglove WebSocket protocol (same topics and schemas as a
+    /// recording) at ADDR; in Foxglove: Open connection → Foxglove WebSocket → ws://ADDR.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = arbornav::live::DEFAULT_LIVE_ADDR)]
+    live: Option<String>,
+    /// With --live: wall time to wait after each executed primitive, so that a person can watch.
+    #[arg(long, default_value_t = 500)]
+    pace_ms: u64,
+    /// With --live: seconds to wait at the start for a Foxglove client to subscribe.
+    #[arg(long, default_value_t = 10)]
+    live_wait_s: u64,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    planner: PlannerArgs,
 }
 
 /// `arbornav run`

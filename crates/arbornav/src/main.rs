@@ -33,7 +33,7 @@ enum Command {
     /// Run scenarios × methods × runs and print the table beside the paper's (the default command).
     Bench(BenchArgs),
     /// Run one episode and print its trace.
-    Run(RunArgs),
+    Run(commands::RunArgs),
     /// Validate or describe scenario files.
     #[command(subcommand)]
     Scenario(ScenarioCommand),
@@ -148,42 +148,6 @@ struct BenchArgs {
     /// physics (the learned skill policies in policies/, closed-loop in Rapier).
     #[arg(long, default_value = "perfect")]
     executor: ExecutorKind,
-    #[command(flatten)]
-    model: ModelArgs,
-    #[command(flatten)]
-    planner: PlannerArgs,
-}
-
-#[derive(Args, Debug)]
-struct RunArgs {
-    /// A built-in scenario name (S1..S4) or a scenario file.
-    #[arg(long, default_value = "S1")]
-    scenario: String,
-    /// The method: without_replan, step_based, failure_based, cognition_based or tree (also: ours).
-    #[arg(long, default_value = "tree")]
-    method: Method,
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Record the episode to this MCAP file.
-    #[arg(long)]
-    record: Option<PathBuf>,
-    /// Print the events as JSON Lines instead of a readable timeline.
-    #[arg(long)]
-    json: bool,
-    /// What executes the primitives: perfect or physics (the learned skill policies in Rapier; the
-    /// recording then plays the motion back at the physics' sampling rate).
-    #[arg(long, default_value = "perfect")]
-    executor: ExecutorKind,
-    /// Serve the episode live over the Foxglove WebSocket protocol (same topics and schemas as a
-    /// recording) at ADDR; in Foxglove: Open connection → Foxglove WebSocket → ws://ADDR.
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = arbornav::live::DEFAULT_LIVE_ADDR)]
-    live: Option<String>,
-    /// With --live: wall time to wait after each executed primitive, so that a person can watch.
-    #[arg(long, default_value_t = 500)]
-    pace_ms: u64,
-    /// With --live: seconds to wait at the start for a Foxglove client to subscribe.
-    #[arg(long, default_value_t = 10)]
-    live_wait_s: u64,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
