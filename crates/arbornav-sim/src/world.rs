@@ -90,21 +90,17 @@ impl TruthObject {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Handles {
-    body: RigidBodyHandle,
-}
-
 /// The ground truth plus its Rapier mirror.
 pub struct World {
     physics: PhysicsWorld,
     /// Sorted by id.
     objects: BTreeMap<ObjectId, TruthObject>,
-    handles: BTreeMap<ObjectId, Handles>,
+    /// The Rapier body of each object.
+    object_bodies: BTreeMap<ObjectId, RigidBodyHandle>,
     /// Lookup only, never iterated (so its order cannot leak into output).
     by_collider: HashMap<ColliderHandle, ObjectId>,
     robot: RobotState,
-    robot_handles: Handles,
+    robot_body: RigidBodyHandle,
     robot_size_m: Vec3,
     robot_shape: SharedShape,
     /// Physics steps integrated so far (0 in the perfect-controller setting, which never integrates).
@@ -153,7 +149,7 @@ impl World {
             .friction(crate::scenario::DEFAULT_FRICTION as f32),
         );
         let mut objects = BTreeMap::new();
-        let mut handles = BTreeMap::new();
+        let mut object_bodies = BTreeMap::new();
         let mut by_collider = HashMap::new();
         for spec in &scenario.objects {
             let o = TruthObject::from_spec(spec);
@@ -177,7 +173,7 @@ impl World {
             .mass(o.mass_kg as f32)
             .friction(o.friction as f32);
             let (bh, ch) = physics.insert(body, collider);
-            handles.insert(o.id.clone(), Handles { body: bh });
+            object_bodies.insert(o.id.clone(), bh);
             by_collider.insert(ch, o.id.clone());
             objects.insert(o.id.clone(), o);
         }
@@ -213,10 +209,10 @@ impl World {
         let mut world = World {
             physics,
             objects,
-            handles,
+            object_bodies,
             by_collider,
             robot,
-            robot_handles: Handles { body: rb },
+            robot_body: rb,
             robot_size_m,
             robot_shape,
             physics_steps: 0,
@@ -276,8 +272,8 @@ impl World {
             *a = position_m;
         }
         let centre = o.center_m();
-        if let Some(h) = self.handles.get(id)
-            && let Some(body) = self.physics.bodies.get_mut(h.body)
+        if let Some(h) = self.object_bodies.get(id)
+            && let Some(body) = self.physics.bodies.get_mut(*h)
         {
             body.set_translation(v(centre.x, centre.y, centre.z), false);
             body.set_linvel(Vector::ZERO, false);
@@ -290,7 +286,7 @@ impl World {
     fn sync_robot(&mut self) {
         let p = self.robot.position_m;
         let z = p.z + self.robot_size_m.z / 2.0;
-        if let Some(body) = self.physics.bodies.get_mut(self.robot_handles.body) {
+        if let Some(body) = self.physics.bodies.get_mut(self.robot_body) {
             body.set_position(
                 Pose::new(
                     v(p.x, p.y, z),
@@ -318,7 +314,7 @@ impl World {
             v(from.x, from.y, from.z),
             v(d.x / len, d.y / len, d.z / len),
         );
-        let filter = QueryFilter::default().exclude_rigid_body(self.robot_handles.body);
+        let filter = QueryFilter::default().exclude_rigid_body(self.robot_body);
         self.physics
             .cast_ray(&ray, len as f32, true, filter)
             .map(|(handle, toi)| (self.by_collider.get(&handle), f64::from(toi)))
@@ -326,18 +322,14 @@ impl World {
 
     /// The pose Rapier holds for an object's body centre (for checking that it follows the ground truth).
     pub fn rapier_center_m(&self, id: &ObjectId) -> Option<Vec3> {
-        let h = self.handles.get(id)?;
-        let t = self.physics.bodies.get(h.body)?.translation();
+        let h = self.object_bodies.get(id)?;
+        let t = self.physics.bodies.get(*h)?.translation();
         Some(Vec3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z)))
     }
 
     /// The pose Rapier holds for the robot's body centre.
     pub fn rapier_robot_center_m(&self) -> Option<Vec3> {
-        let t = self
-            .physics
-            .bodies
-            .get(self.robot_handles.body)?
-            .translation();
+        let t = self.physics.bodies.get(self.robot_body)?.translation();
         Some(Vec3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z)))
     }
 
@@ -498,7 +490,7 @@ impl World {
         let Some(start) = self
             .physics
             .bodies
-            .get(self.robot_handles.body)
+            .get(self.robot_body)
             .map(|b| *b.position())
         else {
             return StepReport {
@@ -511,7 +503,7 @@ impl World {
         let pose = Pose::new(start.translation, Vector::new(0.0, 0.0, yaw as f32));
         let mut collisions: Vec<CharacterCollision> = Vec::new();
         let movement = {
-            let filter = QueryFilter::default().exclude_rigid_body(self.robot_handles.body);
+            let filter = QueryFilter::default().exclude_rigid_body(self.robot_body);
             let queries = self.physics.broad_phase.as_query_pipeline(
                 self.physics.narrow_phase.query_dispatcher(),
                 &self.physics.bodies,
@@ -550,7 +542,7 @@ impl World {
         self.push_touched_boxes(&collisions, body_velocity, loco, dt_s);
         let mut next = pose;
         next.translation += movement.translation;
-        if let Some(body) = self.physics.bodies.get_mut(self.robot_handles.body) {
+        if let Some(body) = self.physics.bodies.get_mut(self.robot_body) {
             body.set_next_kinematic_position(next);
         }
         self.physics.step();
@@ -686,14 +678,14 @@ impl World {
     /// Makes the ground truth follow Rapier after a step: box positions (with a new pose version when a box
     /// has moved noticeably), the robot's pose and the surface it stands on.
     fn sync_from_physics(&mut self, yaw_rad: f64) {
-        for (id, h) in &self.handles {
+        for (id, h) in &self.object_bodies {
             let Some(o) = self.objects.get_mut(id) else {
                 continue;
             };
             if !o.movable {
                 continue;
             }
-            let Some(b) = self.physics.bodies.get(h.body) else {
+            let Some(b) = self.physics.bodies.get(*h) else {
                 continue;
             };
             let t = b.translation();
@@ -711,7 +703,7 @@ impl World {
         let Some(t) = self
             .physics
             .bodies
-            .get(self.robot_handles.body)
+            .get(self.robot_body)
             .map(|b| b.translation())
         else {
             return;
@@ -730,7 +722,7 @@ impl World {
     /// the body is an object (not the ground).
     fn support_under(&self, centre: Vec3) -> Option<(ObjectId, f64)> {
         let ray = Ray::new(v(centre.x, centre.y, centre.z), Vector::new(0.0, 0.0, -1.0));
-        let filter = QueryFilter::default().exclude_rigid_body(self.robot_handles.body);
+        let filter = QueryFilter::default().exclude_rigid_body(self.robot_body);
         let (handle, toi) = self.physics.cast_ray(&ray, 5.0, true, filter)?;
         let id = self.by_collider.get(&handle)?;
         Some((id.clone(), centre.z - f64::from(toi)))
@@ -738,8 +730,8 @@ impl World {
 
     /// Planar velocity of an object's body, metres per second (zero for fixed bodies).
     pub fn object_velocity_m_s(&self, id: &ObjectId) -> Option<Vec2> {
-        let h = self.handles.get(id)?;
-        let v = self.physics.bodies.get(h.body)?.linvel();
+        let h = self.object_bodies.get(id)?;
+        let v = self.physics.bodies.get(*h)?.linvel();
         Some(Vec2::new(f64::from(v.x), f64::from(v.y)))
     }
 
