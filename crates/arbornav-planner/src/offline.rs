@@ -493,6 +493,11 @@ fn is_banned(p: &Primitive, failed: &[FailedFact]) -> bool {
             (a == b && f.why == FailureReason::Immovable)
                 || (f.why == FailureReason::Blocked && f.primitive.key() == p.key())
         }
+        // A walk refused as blocked could not stand where it goes (its target is too close to an object):
+        // that does not depend on where the robot starts (a walk whose path was closed is `unreachable`).
+        (Primitive::WalkTo { .. }, Primitive::WalkTo { .. }) => {
+            f.why == FailureReason::Blocked && f.primitive.key() == p.key()
+        }
         _ => false,
     };
     failed.iter().any(anywhere)
@@ -710,7 +715,13 @@ fn explore_around(
         if belief.robot.standing_on.is_some() {
             return (out, false);
         }
-        out.extend(walk_towards(belief, area_middle(belief), 1.0, 24, allowed));
+        let middle = area_middle(belief);
+        if here.distance(middle) <= 1.0 {
+            // Already by the middle: what the robot has not seen decides where it looks next (the
+            // clearing pushes below are for a robot that cannot get there).
+            return (out, false);
+        }
+        out.extend(walk_towards(belief, middle, 1.0, 24, allowed));
         if out.is_empty() {
             // Nothing towards the middle can be reached: a box may close the way there (a gap in a barrier).
             return (clearing_plans(belief, allowed), true);
@@ -869,9 +880,9 @@ fn straight_pushes(b: &arbornav_rules::ModelObject) -> impl Iterator<Item = Prim
     })
 }
 
-/// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot)
-/// that `allowed` lets through (a walk that failed from here is not tried again, and the next point
-/// serves), nearest first, with at most `tries` path searches: an exploration fallback, so its cost is
+/// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot,
+/// and at least half of `step_m` nearer to `towards` than the robot is) that `allowed` lets through (a walk
+/// that failed from here is not tried again, and the next point serves), nearest first, with at most `tries` path searches: an exploration fallback, so its cost is
 /// bounded. A banned point, or one the robot cannot stand at (refused before any path search), uses no
 /// try: near a wall every point nearest the middle can be such, and a push that opened the way was then
 /// offered no walk through it.
@@ -884,7 +895,11 @@ fn walk_towards(
 ) -> Option<Plan> {
     let here = belief.robot.position_m.xy();
     let mut points = grid_points(belief, step_m);
-    points.retain(|p| p.distance(here) > step_m);
+    // A walk "towards" a point must bring the robot closer to it: a robot already by the point would
+    // otherwise be sent to the next grid point over, and back again at the next proposal (on a generated
+    // scene it walked between two points by the middle of the area for eight primitives).
+    let left_m = here.distance(towards) - step_m / 2.0;
+    points.retain(|p| p.distance(here) > step_m && p.distance(towards) <= left_m);
     points.sort_by(|a, b| {
         a.distance(towards)
             .total_cmp(&b.distance(towards))
@@ -1038,8 +1053,8 @@ mod tests {
 
     /// Issue 11, failure class 3: what failed is remembered by what failed and why, not by where the robot
     /// stood. A blocked push stays banned after the robot has moved (what blocks a box's way does not depend
-    /// on the robot), an immovable box is not pushed anywhere, while a walk that failed elsewhere may be tried
-    /// again from here.
+    /// on the robot), an immovable box is not pushed anywhere, a walk to where the robot cannot stand is not
+    /// tried again, while a walk whose path was closed elsewhere may be tried again from here.
     #[test]
     fn failures_are_remembered_by_what_failed_and_why() {
         let box_a = ObjectId::from("a_box");
@@ -1052,9 +1067,52 @@ mod tests {
         let immovable = [failed(push.clone(), FailureReason::Immovable, false)];
         assert!(is_banned(&other_push, &immovable));
         assert!(is_banned_object(&box_a, &immovable));
-        let walked = [failed(walk.clone(), FailureReason::Blocked, false)];
+        let walked = [failed(walk.clone(), FailureReason::Unreachable, false)];
         assert!(!is_banned(&walk, &walked));
+        // A walk whose target the robot cannot stand at is not tried again from anywhere.
+        let stood = [failed(walk.clone(), FailureReason::Blocked, false)];
+        assert!(is_banned(&walk, &stood));
         let walked_here = [failed(walk.clone(), FailureReason::Blocked, true)];
         assert!(is_banned(&walk, &walked_here));
+    }
+
+    /// A robot by the middle of an empty room, sent "towards the middle", was sent to the next grid point
+    /// over and back again at every proposal (eight walks on `l2-s2026-002` of the standard suite). A walk
+    /// towards a point now brings the robot nearer to it, or is not offered.
+    #[test]
+    fn a_walk_towards_a_point_brings_the_robot_nearer() {
+        use arbornav_core::{Rect, RobotSpec, RobotState, Vec3};
+        let room = |x: f64, y: f64| {
+            SceneModel::new(
+                Vec::new(),
+                Rect {
+                    min: Vec2::new(0.0, 0.0),
+                    max: Vec2::new(8.0, 10.0),
+                },
+                RobotSpec::default(),
+                RobotState {
+                    position_m: Vec3::new(x, y, 0.0),
+                    yaw_rad: 0.0,
+                    standing_on: None,
+                },
+                Vec::new(),
+            )
+        };
+        let middle = Vec2::new(4.0, 5.0);
+        let anything = |_: &Plan| true;
+        for (x, y) in [(3.5, 4.5), (4.5, 5.5)] {
+            assert!(
+                walk_towards(&room(x, y), middle, 1.0, 24, &anything).is_none(),
+                "from ({x}, {y})"
+            );
+        }
+        let far = walk_towards(&room(1.0, 1.0), middle, 1.0, 24, &anything).expect("a walk");
+        let Primitive::WalkTo {
+            target: Target::Point { x, y },
+        } = &far.primitives[0]
+        else {
+            panic!("{far:?}");
+        };
+        assert!(Vec2::new(*x, *y).distance(middle) < 1.0, "{far:?}");
     }
 }
