@@ -1,5 +1,6 @@
-//! The physics executor: an [`Environment`] whose primitives are carried out by the skill policies in
-//! Rapier, closed loop, at [`CONTROL_HZ`] over [`PHYSICS_HZ`] physics.
+//! The physics executor: the [`PolicyController`] of the simulated environment ([`arbornav_sim::SimEnv`]),
+//! whose primitives are carried out by the skill policies in Rapier, closed loop, at
+//! [`CONTROL_HZ`](crate::CONTROL_HZ) over [`PHYSICS_HZ`] physics.
 //!
 //! Each primitive is turned into skill goals the way a robot's mission layer would do it, from the robot's
 //! own map (the objects it has perceived, at the poses its close-range tracking gives):
@@ -28,7 +29,7 @@ use arbornav_sim::{ControlOutcome, Controller, Locomotion, SimEnv, SimState, Vel
 use std::sync::Arc;
 
 // A push (approach, legs, reroutes, jams) and a climb (alignment, step up) are long enough to read apart;
-// both are methods of `PhysicsEnv`, next to the walk and the controller loop they share.
+// both are methods of `Attempt`, next to the walk and the controller loop they share.
 mod climb;
 mod push;
 
