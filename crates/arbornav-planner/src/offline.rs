@@ -8,9 +8,11 @@
 //!
 //! * **proposer**: the shortest plans of [`shortest_plans`] on the belief; the best one first, then K − 1
 //!   sampled (seeded by the request's `seed`) among the near-best, so the K proposals differ but the first
-//!   guess is always the obvious one. When no plan reaches the goal on the belief, it explores: walk beside
-//!   the goal, pushing one box out of the way first if needed, to see more; when nothing around the goal
-//!   is left to see, walk so as to end facing the cells no observation has covered (`unseen_m`).
+//!   guess is always the obvious one. When no plan reaches the goal on the belief: on a top, a walk within
+//!   it that opens the next climb; a stair just over the climb limit at the estimates makes it look at its
+//!   uncertain boxes from closer; otherwise it explores: walks beside the goal (pushing one box out of the
+//!   way first if needed) and walks that end facing the cells no observation has covered (`unseen_m`),
+//!   rated alike by what they reveal per second.
 //! * **evaluator**: r(n) = progress − difficulty (push 0.25, climb 0.1, walk 0.05, plus 0.01 per second the
 //!   primitive takes in the belief model; a climb earns 0.3 × its rise / goal height), and executable =
 //!   [`SceneModel::check`] in the belief state the node's ancestors leave.
@@ -24,13 +26,13 @@
 //! candidate primitives of [`shortest_plans`]. It exists so that the whole system runs offline and
 //! deterministically, and as a strong, cheap baseline for the planner's machinery.
 //!
-//! It stays one file (about 1,000 lines before its tests): the four roles' answers are one belief model
+//! It stays one file (about 1,150 lines before its tests): the four roles' answers are one belief model
 //! and one set of helpers (exploration, clearing plans, ratings from the same search), and a change to how
 //! the proposer explores must be read against how the evaluator rates the same steps.
 
 use crate::facts::CellRule;
 use crate::facts::{
-    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ProposerFacts, SceneFacts,
+    AdvisorFacts, ArboristFacts, EvaluatorFacts, FailedFact, ObjectFacts, ProposerFacts, SceneFacts,
 };
 use crate::looks::{LOOK_MIN_CELLS, LOOK_OVERHEAD_S, grid_points, look_walks, revealed, weighted};
 use arbornav_core::{FailureReason, ObjectId, Primitive, Side, SkillKind, Target, Vec2};
@@ -62,6 +64,22 @@ pub struct OfflineModel {
 
 /// Most belief states whose search results are kept; the cache is emptied when it is full.
 const SEARCH_CACHE_ENTRIES: usize = 4096;
+
+/// How much higher than it can the robot is assumed to climb when the offline backend asks whether a stair
+/// would be there if the estimates were a little off ([`OfflineModel::hopeful_boxes`]), metres: about two
+/// standard deviations of a rise between two heights each estimated from about 2 m (a height is within
+/// ±(0.5 cm + 0.6 cm per metre) at one standard deviation).
+const HOPEFUL_CLIMB_M: f64 = 0.05;
+
+/// How many standard deviations of its rise a climb of a hopeful stair may be over the limit
+/// ([`OfflineModel::hopeful_boxes`]): one deviation over, the rise is within the limit with a chance of
+/// about 16 %. (On the 15 episodes of five suite scenes where the bounds disagree, half a deviation
+/// reached the goal in 7, one in 11, two in 13; but two made S3's plans longer, the full method's 4.8
+/// primitives 5.2.)
+const HOPEFUL_DEVIATIONS: f64 = 1.0;
+
+/// How far inside a top's edge a walk on it ends, metres ([`OfflineModel::walk_on_top`]).
+const TOP_EDGE_M: f64 = 0.05;
 
 /// How much shorter the robot's reach is in the belief plans are searched on, metres (see
 /// [`OfflineModel::planning`]): about two standard deviations of a position estimate from nearby.
@@ -250,6 +268,126 @@ impl OfflineModel {
         plans
     }
 
+    /// A plan that starts with a walk within the top the robot stands on, towards an object higher than it
+    /// (nearest first), and goes on as the search from there finds it; `None` on the ground or when no such
+    /// walk opens a plan. The skill rules put a climbing robot at the top's centre, and plans are searched
+    /// from there; a real body stops where it stops (in physics, 0.2 m off the centre of a box that a jammed
+    /// push had left 0.2 m short of the platform), and from there the climb the plan needs is out of reach.
+    fn walk_on_top(
+        &self,
+        belief: &SceneModel,
+        goal: &ObjectId,
+        max_steps: u32,
+        allowed: &dyn Fn(&Plan) -> bool,
+    ) -> Option<Plan> {
+        let on = belief.robot.standing_on.as_ref()?;
+        let top = belief.object(on)?;
+        let inner = top.footprint.inflate(-TOP_EDGE_M);
+        let here = belief.robot.position_m.xy();
+        let mut higher: Vec<(f64, &ObjectId, Vec2)> = belief
+            .objects
+            .iter()
+            .filter(|o| {
+                &o.id != on
+                    && o.kind != arbornav_core::ObjectKind::Wall
+                    && o.top_m() > top.top_m() + 0.02
+            })
+            .map(|o| {
+                let c = o.center();
+                let to = Vec2::new(
+                    c.x.clamp(inner.min.x, inner.max.x),
+                    c.y.clamp(inner.min.y, inner.max.y),
+                );
+                (o.footprint.distance_to_point(here), &o.id, to)
+            })
+            .filter(|(_, _, to)| to.distance(here) >= 0.05)
+            .collect();
+        higher.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(b.1)));
+        higher.into_iter().find_map(|(_, _, to)| {
+            let walk = Primitive::walk_to(Target::point(to.x, to.y)).normalized();
+            let mut m = belief.clone();
+            let e = m.apply(&walk).ok()?;
+            let rest = self
+                .search(&m, goal, max_steps.saturating_sub(1))
+                .into_iter()
+                .next()?;
+            let plan = Plan {
+                cost_s: e.duration_s + rest.cost_s,
+                primitives: std::iter::once(walk).chain(rest.primitives).collect(),
+            };
+            allowed(&plan).then_some(plan)
+        })
+    }
+
+    /// The `uncertain` boxes at either end of the climbs over the limit (in their order) of a plan that
+    /// would reach the goal if the robot climbed [`HOPEFUL_CLIMB_M`] higher: a stair whose rises are just
+    /// over the limit at the estimates, which a closer look may show to be within it (or refute). Empty on
+    /// a top, when nothing is uncertain, when one of those climbs is over by more than
+    /// [`HOPEFUL_DEVIATIONS`] standard deviations of its rise (`sigma_m` of the facts), or when none has an
+    /// uncertain end (a box the plan
+    /// only pushes out of the way is no reason to look closer). With any rise within [`HOPEFUL_CLIMB_M`]
+    /// allowed, in S3 (step-based, seed 0) the robot looked closer at a 0.30 m box 3.7 m away before pushing
+    /// the other one aside: a primitive lost. Looking at them from closer is then the
+    /// exploring step. Without it, in `l1-s2026-006` the robot walked on to see more, met a box whose
+    /// estimate from 4 m made a stair, pushed and climbed it, and stood on it 0.26 m below the platform;
+    /// with it, it looks at the 0.23 m box from closer first and climbs from that one.
+    fn hopeful_boxes(
+        &self,
+        belief: &SceneModel,
+        facts: &[ObjectFacts],
+        goal: &ObjectId,
+        max_steps: u32,
+        uncertain: &[ObjectId],
+        allowed: &dyn Fn(&Plan) -> bool,
+    ) -> Vec<ObjectId> {
+        if uncertain.is_empty() || belief.robot.standing_on.is_some() {
+            return Vec::new();
+        }
+        let mut hope = Self::planning(belief.clone());
+        hope.robot_spec.max_climb_m += HOPEFUL_CLIMB_M;
+        let Some(plan) = self
+            .search(&hope, goal, max_steps)
+            .into_iter()
+            .find(|p| allowed(p))
+        else {
+            return Vec::new();
+        };
+        // The climbs of that plan over the real limit, and the uncertain objects at either end of them. Each
+        // must be over by at most HOPEFUL_DEVIATIONS standard deviations of its rise (the two heights'
+        // estimates together): a stair that needs a rise much lower than it looks is not worth a primitive.
+        let sigma = |id: &ObjectId| {
+            facts
+                .iter()
+                .find(|o| &o.id == id)
+                .map_or(0.0, |o| o.sigma_m)
+        };
+        let limit = belief.robot_spec.max_climb_m + 1e-9;
+        let mut used: Vec<ObjectId> = Vec::new();
+        let mut m = hope;
+        for p in &plan.primitives {
+            if let Primitive::ClimbOnto { object } = p
+                && let Some(o) = m.object(object)
+                && o.top_m() - m.robot.position_m.z > limit
+            {
+                let from = m.robot.standing_on.clone();
+                let from_sigma = from.as_ref().map_or(0.0, sigma);
+                let deviation = (from_sigma.powi(2) + sigma(object).powi(2)).sqrt();
+                if o.top_m() - m.robot.position_m.z - limit > HOPEFUL_DEVIATIONS * deviation {
+                    return Vec::new();
+                }
+                for id in std::iter::once(object).chain(from.as_ref()) {
+                    if uncertain.contains(id) && !used.contains(id) {
+                        used.push(id.clone());
+                    }
+                }
+            }
+            if m.apply(p).is_err() {
+                break;
+            }
+        }
+        used
+    }
+
     /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
     fn plans(
         &self,
@@ -276,6 +414,12 @@ impl OfflineModel {
                 return found;
             }
         }
+        // On a top from which no plan leaves (the body stopped short of where the climb would have put it, or
+        // a push left the box farther from the next top than planned): walk within the top towards a higher
+        // object first.
+        if let Some(plan) = self.walk_on_top(belief, goal, max_steps, &allowed) {
+            return vec![plan];
+        }
         // Boxes whose estimates are uncertain, nearest first: looking at them from closer may reveal a stair.
         let here = belief.robot.position_m.xy();
         let mut uncertain: Vec<(f64, ObjectId)> = scene
@@ -291,14 +435,36 @@ impl OfflineModel {
             .filter(|(d, _)| *d > 1.5)
             .collect();
         uncertain.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
-        let uncertain: Vec<ObjectId> = uncertain.into_iter().map(|(_, id)| id).collect();
+        let mut uncertain: Vec<ObjectId> = uncertain.into_iter().map(|(_, id)| id).collect();
+        // Would a stair be there if the estimates were a little off? Then its uncertain boxes come first, and
+        // looking at them from closer is the exploring step.
+        let hopeful = self.hopeful_boxes(
+            belief,
+            &scene.objects,
+            goal,
+            max_steps,
+            &uncertain,
+            &allowed,
+        );
+        if !hopeful.is_empty() {
+            uncertain.retain(|u| !hopeful.contains(u));
+            uncertain.splice(0..0, hopeful.iter().cloned());
+        }
         let unseen: Vec<Vec2> = scene
             .unseen_m
             .iter()
             .map(|c| Vec2::new(c[0], c[1]))
             .collect();
         let fits = |p: &Plan| allowed(p) && p.len() <= max_steps as usize;
-        explore(belief, goal, &uncertain, &unseen, &fits, rule)
+        explore(
+            belief,
+            goal,
+            &uncertain,
+            !hopeful.is_empty(),
+            &unseen,
+            &fits,
+            rule,
+        )
     }
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng, rule: CellRule) -> Value {
@@ -569,28 +735,32 @@ const LOOK_RATE_BAND: f64 = 0.8;
 
 /// Plans that do not reach the goal but move the robot to see more.
 ///
-/// Beside the goal with a box whose estimate is uncertain: walk to look at that box from closer. Otherwise
+/// When a stair would be there if the estimates of some uncertain boxes were a little off (`hopeful`, see
+/// `OfflineModel::hopeful_boxes`): walk to look at the first of them from closer, and only that. Otherwise
 /// the plans of [`explore_around`] (walks around the goal, a push to clear the way, a walk towards the
-/// middle) together with [`look_walks`] (a walk that ends facing cells of the area no observation has
-/// covered yet, `unseen`), rated by how many unseen cells their end pose covers per second; when no plan
-/// would reveal [`LOOK_MIN_CELLS`] cells (or nothing is unseen) the order of [`explore_around`] stands.
+/// middle), the looks closer at an uncertain box when the robot stands beside the goal, and [`look_walks`]
+/// (a walk that ends facing cells of the area no observation has covered yet, `unseen`), all rated by how
+/// many unseen cells their end pose covers per second; when no plan would reveal [`LOOK_MIN_CELLS`] cells
+/// (or nothing is unseen) the order of [`explore_around`] stands. While the goal has not been seen, the walks
+/// towards the middle of the area come first as long as they reveal anything.
 fn explore(
     belief: &SceneModel,
     goal: &ObjectId,
     uncertain: &[ObjectId],
+    hopeful: bool,
     unseen: &[Vec2],
     allowed: &dyn Fn(&Plan) -> bool,
     rule: CellRule,
 ) -> Vec<Plan> {
-    let closer: Vec<Plan> = look_closer(belief, goal, uncertain)
+    let closer: Vec<Plan> = look_closer(belief, goal, uncertain, hopeful)
         .into_iter()
         .filter(allowed)
         .collect();
-    if !closer.is_empty() {
+    if hopeful && !closer.is_empty() {
         return closer;
     }
     let (around, cleared) = explore_around(belief, goal, allowed);
-    let around: Vec<Plan> = around.into_iter().filter(allowed).collect();
+    let around: Vec<Plan> = around.into_iter().filter(allowed).chain(closer).collect();
     if unseen.is_empty() || belief.robot.standing_on.is_some() {
         return around;
     }
@@ -602,16 +772,23 @@ fn explore(
             (gain, p)
         })
         .collect();
-    // The goal's surroundings first: while a walk around it (or a push clearing the way there) still reveals
-    // something, those of them that do, in their own order (what stands by the goal is what a stair is built
-    // from, and a push that clears the way there is progress too), and only those: the tree prefers the
-    // quickest of what it is offered, and a quick walk that shows nothing new is a step lost (offered, it
-    // makes the robot walk back and forth between two sides). Only when none would, walks to wherever the
-    // unseen part of the area is.
-    if rated.iter().any(|(gain, _)| *gain >= LOOK_MIN_CELLS) {
+    // First, while one of them reveals something, and only those that do: the goal unseen, the walks
+    // towards the middle of the area; the goal seen, a push that clears the way to it and the walk there
+    // (progress as well as a view). A plain walk beside the goal has no first place: it competes with the
+    // looks elsewhere by what it reveals per second. Given the first place, a walk beside the goal that
+    // promised a cell or two there was taken after every look at a box (the robot walked goal, box, goal,
+    // box … until its primitives ran out, `l3-s2026-014`), and the boxes a stair needs often stand away
+    // from the goal.
+    let goal_seen = belief.object(goal).is_some();
+    let first =
+        |p: &Plan| !goal_seen || p.primitives.iter().any(|q| q.skill() == SkillKind::PushTo);
+    if rated
+        .iter()
+        .any(|(gain, p)| *gain >= LOOK_MIN_CELLS && first(p))
+    {
         return rated
             .into_iter()
-            .filter(|(gain, _)| *gain >= LOOK_MIN_CELLS)
+            .filter(|(gain, p)| *gain >= LOOK_MIN_CELLS && first(p))
             .map(|(_, p)| p)
             .collect();
     }
@@ -668,15 +845,21 @@ fn end_state(belief: &SceneModel, plan: &Plan) -> Option<SceneModel> {
     Some(m)
 }
 
-/// Beside the goal and still no plan: walks to look closer at the first uncertain box that has a reachable
-/// side (instead of circling the goal), by time. Empty otherwise.
-fn look_closer(belief: &SceneModel, goal: &ObjectId, uncertain: &[ObjectId]) -> Vec<Plan> {
+/// Beside the goal, or `hopeful` (the first of `uncertain` would complete a stair if its estimate were a
+/// little off), and still no plan: walks to look closer at the first uncertain box that has a reachable
+/// side, by time. Empty otherwise.
+fn look_closer(
+    belief: &SceneModel,
+    goal: &ObjectId,
+    uncertain: &[ObjectId],
+    hopeful: bool,
+) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
     let mut out: Vec<Plan> = Vec::new();
     let beside_goal = belief
         .object(goal)
         .is_some_and(|g| g.footprint.distance_to_point(here) <= belief.robot_spec.reach_m);
-    if !beside_goal || belief.robot.standing_on.is_some() {
+    if !(beside_goal || hopeful) || belief.robot.standing_on.is_some() {
         return out;
     }
     for id in uncertain {
@@ -1042,6 +1225,26 @@ impl ChatModel for OfflineModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use arbornav_core::{Rect, RobotSpec, RobotState, Vec3};
+    use arbornav_rules::ModelObject;
+
+    /// A rectangular room `size` wide and deep with `objects`, the robot at `at` (on `on`, if any).
+    fn room(size: [f64; 2], at: Vec3, on: Option<&str>, objects: Vec<ModelObject>) -> SceneModel {
+        SceneModel::new(
+            Vec::new(),
+            Rect {
+                min: Vec2::new(0.0, 0.0),
+                max: Vec2::new(size[0], size[1]),
+            },
+            RobotSpec::default(),
+            RobotState {
+                position_m: at,
+                yaw_rad: 0.0,
+                standing_on: on.map(ObjectId::from),
+            },
+            objects,
+        )
+    }
 
     fn failed(p: Primitive, why: FailureReason, here: bool) -> FailedFact {
         FailedFact {
@@ -1076,28 +1279,132 @@ mod tests {
         assert!(is_banned(&walk, &walked_here));
     }
 
+    /// Issue 11, class 6 (physics): the body stopped 0.2 m off the centre of the box it climbed, a box a
+    /// jammed push had left 0.2 m short of the platform, and from there the platform is out of reach (the
+    /// skill rules put a climbing robot at the top's centre, so the plan had held). No plan was found from
+    /// there and the planner gave up (`S4` with the physics executor, one seed of ten). Now the plan walks
+    /// within the top towards the platform first, then climbs.
+    #[test]
+    fn a_robot_off_the_centre_of_a_top_walks_within_it_to_climb_on() {
+        let platform = ObjectId::from("platform");
+        let on_box = |x: f64, y: f64| {
+            room(
+                [12.0, 8.0],
+                Vec3::new(x, y, 0.3),
+                Some("brown_box"),
+                vec![
+                    ModelObject::new_box(
+                        "brown_box",
+                        Vec2::new(9.4, 4.5),
+                        Vec3::new(0.6, 0.6, 0.3),
+                        true,
+                    ),
+                    ModelObject::new_platform(
+                        platform.clone(),
+                        Vec2::new(10.0, 6.0),
+                        Vec3::new(2.0, 2.0, 0.4),
+                    ),
+                ],
+            )
+        };
+        let model = OfflineModel::new();
+        let anything = |_: &Plan| true;
+        let off_centre = on_box(9.57, 4.30);
+        let climb = Primitive::climb_onto(platform.clone());
+        assert!(
+            off_centre.check(&climb).is_err(),
+            "the platform is out of reach"
+        );
+        assert!(model.search(&off_centre, &platform, 10).is_empty());
+        let plan = model
+            .walk_on_top(&off_centre, &platform, 10, &anything)
+            .expect("a walk within the top opens the climb");
+        assert_eq!(plan.primitives.len(), 2, "{}", plan.key());
+        assert!(matches!(plan.primitives[0], Primitive::WalkTo { .. }));
+        assert_eq!(plan.primitives[1], climb);
+        assert!(run_plan(&off_centre, &plan.primitives, &platform).1);
+        // On the ground there is no top to walk on.
+        let mut ground = on_box(8.0, 4.0);
+        ground.robot.position_m.z = 0.0;
+        ground.robot.standing_on = None;
+        assert!(
+            model
+                .walk_on_top(&ground, &platform, 10, &anything)
+                .is_none()
+        );
+    }
+
+    /// A stair whose one rise is 2 cm over the limit at the estimates is worth a closer look at its box when
+    /// that is within a standard deviation of the rise; farther over, or a box that is not uncertain, is
+    /// not. Without this, a robot with no plan on the belief
+    /// walked on to see more while such a stair stood in view, and a box seen from 4 m made the next stair:
+    /// pushed and climbed, it left the robot 0.26 m below the platform (`l1-s2026-006`).
+    #[test]
+    fn a_stair_just_over_the_limit_makes_its_uncertain_box_worth_a_closer_look() {
+        let platform = ObjectId::from("platform");
+        let teal = ObjectId::from("teal_box");
+        let scene = |box_height: f64| {
+            room(
+                [10.0, 8.0],
+                Vec3::new(1.0, 4.0, 0.0),
+                None,
+                vec![
+                    ModelObject::new_box(
+                        teal.clone(),
+                        Vec2::new(4.0, 2.0),
+                        Vec3::new(0.6, 0.6, box_height),
+                        true,
+                    ),
+                    ModelObject::new_platform(
+                        platform.clone(),
+                        Vec2::new(8.0, 4.0),
+                        Vec3::new(1.6, 1.6, 0.52),
+                    ),
+                ],
+            )
+        };
+        let facts = |sigma_m: f64| {
+            vec![ObjectFacts {
+                id: teal.clone(),
+                kind: arbornav_core::ObjectKind::Box,
+                colour: String::new(),
+                size_m: [0.6, 0.6, 0.25],
+                at_m: [4.0, 2.0],
+                z_m: 0.0,
+                movable: None,
+                sigma_m,
+                sigma_xy_m: 0.0,
+                derived: None,
+            }]
+        };
+        let model = OfflineModel::new();
+        let anything = |_: &Plan| true;
+        let uncertain = [teal.clone()];
+        // 2 cm over, with a deviation of 5 cm: worth a look.
+        let just_over = scene(0.25);
+        assert!(
+            model
+                .search(&OfflineModel::planning(just_over.clone()), &platform, 10)
+                .is_empty()
+        );
+        let hopeful = |m: &SceneModel, sigma_m: f64, uncertain: &[ObjectId]| {
+            model.hopeful_boxes(m, &facts(sigma_m), &platform, 10, uncertain, &anything)
+        };
+        assert_eq!(hopeful(&just_over, 0.05, &uncertain), vec![teal.clone()]);
+        assert!(hopeful(&just_over, 0.05, &[]).is_empty());
+        // 2 cm over with a deviation of 1 cm, or 4 cm over with 3 cm: not worth a primitive.
+        assert!(hopeful(&just_over, 0.01, &uncertain).is_empty());
+        assert!(hopeful(&scene(0.23), 0.03, &uncertain).is_empty());
+        // 15 cm over: no stair even as if the robot climbed higher.
+        assert!(hopeful(&scene(0.12), 0.2, &uncertain).is_empty());
+    }
+
     /// A robot by the middle of an empty room, sent "towards the middle", was sent to the next grid point
     /// over and back again at every proposal (eight walks on `l2-s2026-002` of the standard suite). A walk
     /// towards a point now brings the robot nearer to it, or is not offered.
     #[test]
     fn a_walk_towards_a_point_brings_the_robot_nearer() {
-        use arbornav_core::{Rect, RobotSpec, RobotState, Vec3};
-        let room = |x: f64, y: f64| {
-            SceneModel::new(
-                Vec::new(),
-                Rect {
-                    min: Vec2::new(0.0, 0.0),
-                    max: Vec2::new(8.0, 10.0),
-                },
-                RobotSpec::default(),
-                RobotState {
-                    position_m: Vec3::new(x, y, 0.0),
-                    yaw_rad: 0.0,
-                    standing_on: None,
-                },
-                Vec::new(),
-            )
-        };
+        let room = |x: f64, y: f64| room([8.0, 10.0], Vec3::new(x, y, 0.0), None, Vec::new());
         let middle = Vec2::new(4.0, 5.0);
         let anything = |_: &Plan| true;
         for (x, y) in [(3.5, 4.5), (4.5, 5.5)] {

@@ -250,3 +250,30 @@ async fn the_box_in_the_gap_is_found_among_nearer_ones_and_the_walk_through_it_i
         summary.end_reason
     );
 }
+
+/// Once the goal is seen, a walk beside it has no first place over the looks elsewhere. In `l3-s2026-014`
+/// the robot walks beside the platform first; beside the goal it looked at an uncertain box from closer,
+/// and away from the goal a walk back beside it came first as long as it promised a cell or two there: the
+/// robot shuttled platform, box, platform, box … until its ten primitives ran out (0 of 10 episodes). Now
+/// those walks are rated with the rest by what they reveal per second.
+#[tokio::test]
+async fn exploring_does_not_shuttle_between_the_goal_and_a_box() {
+    let (ok, episodes) = successes(&suite_scene("l3-s2026-014.toml")).await;
+    for executed in &episodes {
+        let beside_goal = |p: &Primitive| {
+            matches!(p, Primitive::WalkTo { target: arbornav_core::Target::Beside { object, .. } }
+                if object.as_str() == "platform")
+        };
+        let beside_box = |p: &Primitive| {
+            matches!(p, Primitive::WalkTo { target: arbornav_core::Target::Beside { object, .. } }
+                if object.as_str() != "platform")
+        };
+        assert!(
+            !executed
+                .windows(3)
+                .any(|w| beside_goal(&w[0].0) && beside_box(&w[1].0) && beside_goal(&w[2].0)),
+            "goal, box, goal: {executed:?}"
+        );
+    }
+    assert!(ok >= 9, "{ok}/10 episodes reached the goal");
+}
