@@ -321,16 +321,17 @@ impl OfflineModel {
 
     /// The `uncertain` boxes at either end of the climbs over the limit (in their order) of a plan that
     /// would reach the goal if the robot climbed [`HOPEFUL_CLIMB_M`] higher: a stair whose rises are just
-    /// over the limit at the estimates, which a closer look may show to be within it (or refute). Empty on
-    /// a top, when nothing is uncertain, when one of those climbs is over by more than
+    /// over the limit at the estimates, which a closer look may show to be within it (or refute). Looking
+    /// at them from closer is then the exploring step: without it, in `l1-s2026-006` the robot walked on to
+    /// see more, met a box whose estimate from 4 m made a stair, pushed and climbed it, and stood on it
+    /// 0.26 m below the platform; with it, it looks at the 0.23 m box from closer first and climbs from that
+    /// one.
+    ///
+    /// Empty on a top, when nothing is uncertain, when one of those climbs is over by more than
     /// [`HOPEFUL_DEVIATIONS`] standard deviations of its rise (`sigma_m` of the facts), or when none has an
-    /// uncertain end (a box the plan
-    /// only pushes out of the way is no reason to look closer). With any rise within [`HOPEFUL_CLIMB_M`]
-    /// allowed, in S3 (step-based, seed 0) the robot looked closer at a 0.30 m box 3.7 m away before pushing
-    /// the other one aside: a primitive lost. Looking at them from closer is then the
-    /// exploring step. Without it, in `l1-s2026-006` the robot walked on to see more, met a box whose
-    /// estimate from 4 m made a stair, pushed and climbed it, and stood on it 0.26 m below the platform;
-    /// with it, it looks at the 0.23 m box from closer first and climbs from that one.
+    /// uncertain end: a box the plan only pushes out of the way is no reason to look closer, nor one much
+    /// too high (with any rise within [`HOPEFUL_CLIMB_M`] allowed, in S3, step-based, seed 0, the robot
+    /// looked closer at a 0.30 m box 3.7 m away before pushing the other one aside: a primitive lost).
     fn hopeful_boxes(
         &self,
         belief: &SceneModel,
@@ -741,8 +742,9 @@ const LOOK_RATE_BAND: f64 = 0.8;
 /// middle), the looks closer at an uncertain box when the robot stands beside the goal, and [`look_walks`]
 /// (a walk that ends facing cells of the area no observation has covered yet, `unseen`), all rated by how
 /// many unseen cells their end pose covers per second; when no plan would reveal [`LOOK_MIN_CELLS`] cells
-/// (or nothing is unseen) the order of [`explore_around`] stands. While the goal has not been seen, the walks
-/// towards the middle of the area come first as long as they reveal anything.
+/// (or nothing is unseen) the order of [`explore_around`] stands. The walks towards the middle of the area
+/// (the goal not seen yet) and a push that clears the way to the goal come first, and alone, as long as
+/// one of them reveals anything.
 fn explore(
     belief: &SceneModel,
     goal: &ObjectId,
