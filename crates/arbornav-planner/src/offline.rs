@@ -273,11 +273,16 @@ impl OfflineModel {
     /// walk opens a plan. The skill rules put a climbing robot at the top's centre, and plans are searched
     /// from there; a real body stops where it stops (in physics, 0.2 m off the centre of a box that a jammed
     /// push had left 0.2 m short of the platform), and from there the climb the plan needs is out of reach.
+    ///
+    /// A plan whose later steps failed from here is no such plan: walking within the top changes where the
+    /// robot stands, not how high it is, and a climb refused as too high from here was tried again after a
+    /// walk of 0.34 m on the same box (`l1-s2026-006`), a primitive lost twice.
     fn walk_on_top(
         &self,
         belief: &SceneModel,
         goal: &ObjectId,
         max_steps: u32,
+        failed: &[FailedFact],
         allowed: &dyn Fn(&Plan) -> bool,
     ) -> Option<Plan> {
         let on = belief.robot.standing_on.as_ref()?;
@@ -310,7 +315,7 @@ impl OfflineModel {
             let rest = self
                 .search(&m, goal, max_steps.saturating_sub(1))
                 .into_iter()
-                .next()?;
+                .find(|r| !r.primitives.iter().any(|p| is_banned(p, failed)))?;
             let plan = Plan {
                 cost_s: e.duration_s + rest.cost_s,
                 primitives: std::iter::once(walk).chain(rest.primitives).collect(),
@@ -322,10 +327,9 @@ impl OfflineModel {
     /// The `uncertain` boxes at either end of the climbs over the limit (in their order) of a plan that
     /// would reach the goal if the robot climbed [`HOPEFUL_CLIMB_M`] higher: a stair whose rises are just
     /// over the limit at the estimates, which a closer look may show to be within it (or refute). Looking
-    /// at them from closer is then the exploring step: without it, in `l1-s2026-006` the robot walked on to
-    /// see more, met a box whose estimate from 4 m made a stair, pushed and climbed it, and stood on it
-    /// 0.26 m below the platform; with it, it looks at the 0.23 m box from closer first and climbs from that
-    /// one.
+    /// at them from closer is then the exploring step: without it, the robot walked on to see more with
+    /// such a stair in view, and the next box whose estimate from afar made a stair was pushed and climbed
+    /// without a closer look.
     ///
     /// Empty on a top, when nothing is uncertain, when one of those climbs is over by more than
     /// [`HOPEFUL_DEVIATIONS`] standard deviations of its rise (`sigma_m` of the facts), or when none has an
@@ -418,7 +422,7 @@ impl OfflineModel {
         // On a top from which no plan leaves (the body stopped short of where the climb would have put it, or
         // a push left the box farther from the next top than planned): walk within the top towards a higher
         // object first.
-        if let Some(plan) = self.walk_on_top(belief, goal, max_steps, &allowed) {
+        if let Some(plan) = self.walk_on_top(belief, goal, max_steps, failed, &allowed) {
             return vec![plan];
         }
         // Boxes whose estimates are uncertain, nearest first: looking at them from closer may reveal a stair.
@@ -1319,19 +1323,26 @@ mod tests {
         );
         assert!(model.search(&off_centre, &platform, 10).is_empty());
         let plan = model
-            .walk_on_top(&off_centre, &platform, 10, &anything)
+            .walk_on_top(&off_centre, &platform, 10, &[], &anything)
             .expect("a walk within the top opens the climb");
         assert_eq!(plan.primitives.len(), 2, "{}", plan.key());
         assert!(matches!(plan.primitives[0], Primitive::WalkTo { .. }));
         assert_eq!(plan.primitives[1], climb);
         assert!(run_plan(&off_centre, &plan.primitives, &platform).1);
+        // A climb refused as too high from here is not tried again after a walk on the same top.
+        let too_high = [failed(climb.clone(), FailureReason::TooHigh, true)];
+        assert!(
+            model
+                .walk_on_top(&off_centre, &platform, 10, &too_high, &anything)
+                .is_none()
+        );
         // On the ground there is no top to walk on.
         let mut ground = on_box(8.0, 4.0);
         ground.robot.position_m.z = 0.0;
         ground.robot.standing_on = None;
         assert!(
             model
-                .walk_on_top(&ground, &platform, 10, &anything)
+                .walk_on_top(&ground, &platform, 10, &[], &anything)
                 .is_none()
         );
     }
