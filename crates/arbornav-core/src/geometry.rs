@@ -15,8 +15,10 @@ impl Vec2 {
     pub const fn new(x: f64, y: f64) -> Self {
         Self { x, y }
     }
+    /// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: libm's `hypot` guards against overflow that
+    /// metre-scale coordinates never reach, and it was the largest single item in the search's profile.
     pub fn length(self) -> f64 {
-        self.x.hypot(self.y)
+        self.dot(self).sqrt()
     }
     pub fn distance(self, other: Vec2) -> f64 {
         (self - other).length()
@@ -163,7 +165,7 @@ impl Rect {
     pub fn distance_to_point(&self, p: Vec2) -> f64 {
         let dx = (self.min.x - p.x).max(0.0).max(p.x - self.max.x);
         let dy = (self.min.y - p.y).max(0.0).max(p.y - self.max.y);
-        dx.hypot(dy)
+        Vec2::new(dx, dy).length()
     }
     /// Where the segment from `a` to `b` first enters the rectangle (its boundary included), as a fraction
     /// of its length; `None` when it misses it (slab method).
@@ -223,7 +225,7 @@ impl Rect {
     pub fn gap(&self, o: &Rect) -> f64 {
         let dx = (self.min.x - o.max.x).max(0.0).max(o.min.x - self.max.x);
         let dy = (self.min.y - o.max.y).max(0.0).max(o.min.y - self.max.y);
-        dx.hypot(dy)
+        Vec2::new(dx, dy).length()
     }
 }
 

@@ -17,7 +17,11 @@ const REPLY_PRIMING_TOKENS: u32 = 3;
 
 /// The tokenizer used to count tokens for `model`, by name: "o200k_base", "cl100k_base", ...
 pub fn tokenizer_name(model: &str) -> &'static str {
-    match tokenizer_for(model).0 {
+    tokenizer_label(tokenizer_for(model).0)
+}
+
+fn tokenizer_label(tokenizer: Tokenizer) -> &'static str {
+    match tokenizer {
         Tokenizer::O200kHarmony => "o200k_harmony",
         Tokenizer::Cl100kBase => "cl100k_base",
         Tokenizer::P50kBase => "p50k_base",
@@ -48,13 +52,47 @@ fn saturating_u32(n: usize) -> u32 {
 /// Tokens of `text` for `model` (special-token text such as `<|endoftext|>` counted as ordinary text,
 /// as a server would see it in a message).
 pub fn count_tokens(model: &str, text: &str) -> u32 {
-    saturating_u32(tokenizer_for(model).1.encode_ordinary(text).len())
+    let (tokenizer, bpe) = tokenizer_for(model);
+    count_with(tokenizer, bpe, text)
+}
+
+/// Texts at least this long are counted once and remembered: the system prompt and the answer schema of a
+/// role are the same in every request, and encoding them was a fifth of an offline benchmark's time.
+const MEMO_MIN_BYTES: usize = 512;
+/// Most texts remembered; the memo starts afresh beyond that (it only ever saves time).
+const MEMO_ENTRIES: usize = 256;
+
+type Memo = std::collections::HashMap<(&'static str, String), u32>;
+
+fn count_with(tokenizer: Tokenizer, bpe: &CoreBPE, text: &str) -> u32 {
+    let count = || saturating_u32(bpe.encode_ordinary(text).len());
+    if text.len() < MEMO_MIN_BYTES {
+        return count();
+    }
+    static MEMO: std::sync::OnceLock<std::sync::Mutex<Memo>> = std::sync::OnceLock::new();
+    let memo = MEMO.get_or_init(Default::default);
+    let name = tokenizer_label(tokenizer);
+    // A poisoned lock only means another thread panicked while holding it: the map is still plain data.
+    let lock = || {
+        memo.lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    };
+    if let Some(&n) = lock().get(&(name, text.to_owned())) {
+        return n;
+    }
+    let n = count();
+    let mut m = lock();
+    if m.len() >= MEMO_ENTRIES {
+        m.clear();
+    }
+    m.insert((name, text.to_owned()), n);
+    n
 }
 
 /// Prompt tokens of a chat request for `model`: the messages' contents and roles plus the framing overhead
 /// of the chat format (3 per message, 3 to prime the reply), as OpenAI counts `prompt_tokens`.
 pub fn count_chat_tokens(model: &str, messages: &[Message]) -> u32 {
-    let bpe = tokenizer_for(model).1;
+    let (tokenizer, bpe) = tokenizer_for(model);
     let mut total = REPLY_PRIMING_TOKENS;
     for message in messages {
         let role = match message.role {
@@ -65,7 +103,7 @@ pub fn count_chat_tokens(model: &str, messages: &[Message]) -> u32 {
         total = total
             .saturating_add(TOKENS_PER_MESSAGE)
             .saturating_add(saturating_u32(bpe.encode_ordinary(role).len()))
-            .saturating_add(saturating_u32(bpe.encode_ordinary(&message.content).len()));
+            .saturating_add(count_with(tokenizer, bpe, &message.content));
     }
     total
 }
@@ -99,6 +137,23 @@ mod tests {
         // "hello world" is two tokens in both o200k_base and cl100k_base.
         assert_eq!(count_tokens("gpt-4o", "hello world"), 2);
         assert_eq!(count_tokens("gpt-4o", ""), 0);
+    }
+
+    #[test]
+    fn remembered_counts_are_the_counts_of_the_same_text() {
+        let long = "The robot climbs at most 0.25 m. ".repeat(40);
+        let direct = |t: &str| tiktoken_rs::o200k_base_singleton().encode_ordinary(t).len() as u32;
+        assert!(long.len() >= MEMO_MIN_BYTES);
+        assert_eq!(count_tokens("gpt-4o", &long), direct(&long));
+        assert_eq!(count_tokens("gpt-4o", &long), direct(&long));
+        // A text that differs in one character is counted, not taken from the memo.
+        let other = format!("{long}x");
+        assert_eq!(count_tokens("gpt-4o", &other), direct(&other));
+        // Another tokenizer does not share the memo's entry.
+        let cl = tiktoken_rs::cl100k_base_singleton()
+            .encode_ordinary(&long)
+            .len() as u32;
+        assert_eq!(count_tokens("gpt-4", &long), cl);
     }
 
     #[test]

@@ -419,29 +419,50 @@ impl SceneFacts {
         let goal_top = belief.object(&facts.goal).map(|g| g.top_m());
         facts.goal_seen = goal_top.is_some();
         facts.goal_top_m = goal_top.map(cm);
+        // Every walk beside an object and every climb, checked on the one belief at once.
+        let on_ground = belief.robot.standing_on.is_none();
+        let mut checks = Vec::new();
+        for o in facts
+            .objects
+            .iter()
+            .filter(|o| belief.object(&o.id).is_some())
+        {
+            if on_ground && o.kind != ObjectKind::Wall {
+                checks.extend(Side::ALL.into_iter().map(|side| Primitive::WalkTo {
+                    target: Target::Beside {
+                        object: o.id.clone(),
+                        side,
+                    },
+                }));
+            }
+            checks.push(Primitive::ClimbOnto {
+                object: o.id.clone(),
+            });
+        }
+        let mut ok = checks.iter().zip(belief.feasible_each(&checks));
         for o in &mut facts.objects {
             let Some(m) = belief.object(&o.id) else {
                 continue;
             };
             let f = &m.footprint;
             let on_it = belief.robot.standing_on.as_ref() == Some(&o.id);
-            let walk_sides = if belief.robot.standing_on.is_none() && o.kind != ObjectKind::Wall {
-                Side::ALL
-                    .into_iter()
-                    .filter(|side| {
-                        belief
-                            .check(&Primitive::WalkTo {
-                                target: Target::Beside {
-                                    object: o.id.clone(),
-                                    side: *side,
-                                },
-                            })
-                            .is_ok()
-                    })
-                    .collect()
-            } else {
-                Vec::new()
-            };
+            let mut walk_sides = Vec::new();
+            let mut climbable = false;
+            for (p, is_ok) in ok.by_ref() {
+                match p {
+                    Primitive::WalkTo {
+                        target: Target::Beside { side, .. },
+                    } => {
+                        if is_ok {
+                            walk_sides.push(*side);
+                        }
+                    }
+                    _ => {
+                        climbable = is_ok;
+                        break;
+                    }
+                }
+            }
             o.derived = Some(DerivedFacts {
                 edges_m: [cm(f.min.x), cm(f.max.x), cm(f.min.y), cm(f.max.y)],
                 top_m: cm(m.top_m()),
@@ -457,12 +478,7 @@ impl SceneFacts {
                 },
                 walk_sides,
             });
-            if belief
-                .check(&Primitive::ClimbOnto {
-                    object: o.id.clone(),
-                })
-                .is_ok()
-            {
+            if climbable {
                 facts.robot.climbable_now.push(o.id.clone());
             }
         }

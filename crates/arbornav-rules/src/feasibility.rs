@@ -1120,6 +1120,24 @@ impl SceneModel {
         StateCheck::exact(self, &grid).evaluate(p)
     }
 
+    /// Whether [`Self::check`] would accept each primitive, on this same state, in order. One area grid, one
+    /// occupancy grid and one distance field from the robot answer them all, as in the search (checking the
+    /// walks beside every object one by one rebuilt the grids and ran A* each time; the field has the same
+    /// cost model, so it accepts exactly the walks A* finds). Pushes are judged as the search judges them
+    /// (their re-approach walks memoised on positions rounded to the millimetre).
+    pub fn feasible_each<'p>(
+        &self,
+        primitives: impl IntoIterator<Item = &'p Primitive>,
+    ) -> Vec<bool> {
+        let grid = self.area_grid();
+        let mut memo = WalkMemo::new();
+        let mut ev = StateCheck::for_search(self, &grid, &mut memo);
+        primitives
+            .into_iter()
+            .map(|p| ev.evaluate(p).is_ok())
+            .collect()
+    }
+
     /// What pushing `object` to `target` would do on the one route whose box waypoints are `box_path` (an
     /// [`Effect::box_path`] computed on another model of the same scene): what a controller meets when it
     /// takes the way it believed free. Every route is tried when `box_path` is none of this push's routes.

@@ -59,6 +59,21 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     #[test]
+    fn feasible_each_accepts_exactly_what_check_accepts(m in scene(), extra in prop::collection::vec(wild_primitive(), 0..6)) {
+        // Walks answered from one distance field (as in the search) against A* one walk at a time.
+        let mut prims: Vec<Primitive> = candidate_primitives(&m)
+            .into_iter()
+            .filter(|p| !matches!(p, Primitive::PushTo { .. }))
+            .collect();
+        prims.extend(extra.into_iter().filter(|p| !matches!(p, Primitive::PushTo { .. })));
+        let each = m.feasible_each(&prims);
+        prop_assert_eq!(each.len(), prims.len());
+        for (p, ok) in prims.iter().zip(each) {
+            prop_assert_eq!(m.check(p).is_ok(), ok, "{}", p);
+        }
+    }
+
+    #[test]
     fn check_and_apply_agree_and_failures_change_nothing(m in scene(), extra in prop::collection::vec(wild_primitive(), 0..6)) {
         let mut prims = candidate_primitives(&m);
         prims.extend(extra);
