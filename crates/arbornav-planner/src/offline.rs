@@ -1004,7 +1004,13 @@ fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<P
         .into_iter()
         .map(|(_, p)| p)
         .filter(|p| seen.insert(p.key()));
-    let mut out = push_then_walk(belief, first, |m| walk_towards(m, middle, 1.0, 4, allowed));
+    // `allowed` judges the whole plan too: with one primitive left, a push and a walk do not fit (offered
+    // anyway, the answer was refused three times and the episode gave up, `l5-s2026-037`, seed 1).
+    let mut out: Vec<Plan> =
+        push_then_walk(belief, first, |m| walk_towards(m, middle, 1.0, 4, allowed))
+            .into_iter()
+            .filter(|p| allowed(p))
+            .collect();
     out.sort_by(|a, b| {
         a.cost_s
             .total_cmp(&b.cost_s)

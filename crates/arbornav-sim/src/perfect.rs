@@ -42,14 +42,24 @@ impl Controller for PerfectController {
                         .perception
                         .learn_movability(object, Movability::Immovable);
                 }
-                state.time_s += infeasible.duration_s;
                 let met = if infeasible.blockers.is_empty() {
                     unseen_on_the_way(state, primitive)
                 } else {
-                    infeasible.blockers
+                    infeasible.blockers.clone()
                 };
-                ControlOutcome::failed(infeasible.reason, infeasible.detail, infeasible.duration_s)
-                    .met(met)
+                let mut duration_s = infeasible.duration_s;
+                let mut detail = infeasible.detail;
+                if let Some((robot, walked_m)) = walk_until_met(state, &model, primitive) {
+                    let speed = state.task.robot.walk_speed_m_s.max(1e-3);
+                    duration_s += walked_m / speed;
+                    detail = format!(
+                        "walked {walked_m:.2} m to ({:.2}, {:.2}) and stopped: {detail}",
+                        robot.position_m.x, robot.position_m.y
+                    );
+                    state.world.set_robot(robot);
+                }
+                state.time_s += duration_s;
+                ControlOutcome::failed(infeasible.reason, detail, duration_s).met(met)
             }
             Ok(effect) => {
                 if let Some((id, to)) = &effect.moved {
@@ -89,6 +99,61 @@ fn as_the_robot_meets_it(
             _ => infeasible,
         },
     }
+}
+
+/// Spacing of the points at which [`walk_until_met`] checks the way, metres.
+const WALK_PROBE_M: f64 = 0.05;
+
+/// A ground walk the robot believed free that the ground truth refuses because of objects it has not seen
+/// (its end point or every way there closed by them): the robot walks the path it planned on what it knows
+/// until it would come within its clearance of one of them, and stops at the last point short of that, as
+/// a body in physics does; the robot there and the metres walked. `None` when what the robot knows
+/// already refuses the walk, on a top, or when the walk meets them before it has gone [`WALK_PROBE_M`].
+/// Without this a look walk that ended in an unseen box was lost whole: the robot stayed where it was.
+fn walk_until_met(
+    state: &SimState,
+    truth: &SceneModel,
+    primitive: &Primitive,
+) -> Option<(arbornav_core::RobotState, f64)> {
+    if !matches!(primitive, Primitive::WalkTo { .. }) || truth.robot.standing_on.is_some() {
+        return None;
+    }
+    let believed = known_part(state, truth, &[]).check(primitive).ok()?;
+    let r = truth.robot_spec.clearance_radius_m();
+    let unseen: Vec<arbornav_core::Rect> = truth
+        .objects
+        .iter()
+        .filter(|o| !state.perception.knows(&o.id))
+        .map(|o| o.footprint.inflate(r))
+        .collect();
+    let free = |p: arbornav_core::Vec2| !unseen.iter().any(|f| f.distance_to_point(p) <= 0.0);
+    // The last free probe before the first one that is not, and how far along the path it lies.
+    let mut last: Option<(arbornav_core::Vec2, arbornav_core::Vec2, f64)> = None;
+    let mut along = 0.0;
+    'path: for w in believed.robot_path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = a.distance(b);
+        let steps = (len / WALK_PROBE_M).ceil().max(1.0) as usize;
+        for k in 0..=steps {
+            let t = k as f64 / steps as f64;
+            let p = a + (b - a) * t;
+            if !free(p) {
+                break 'path;
+            }
+            last = Some((p, b - a, along + len * t));
+        }
+        along += len;
+    }
+    let (at, dir, walked_m) = last?;
+    if walked_m < WALK_PROBE_M {
+        return None;
+    }
+    let mut robot = truth.robot.clone();
+    robot.position_m = arbornav_core::Vec3::new(at.x, at.y, truth.robot.position_m.z);
+    if let Some(u) = dir.normalized() {
+        robot.yaw_rad = u.y.atan2(u.x);
+    }
+    Some((robot, walked_m))
 }
 
 /// The ground truth with only the objects the robot knows (and `also`): the world as the robot's

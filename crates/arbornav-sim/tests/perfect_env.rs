@@ -297,9 +297,20 @@ position_m = [8.0, 3.0]
         "{}",
         walk.detail
     );
+    // The robot walked the way it believed free until the box was in its way, and stopped short of it
+    // (it used to stay at the start, the primitive lost whole): from there it sees the box.
     let next = env.observe();
     assert_eq!(next.new_objects, vec![id("green_box")]);
-    assert!(next.object(&id("green_box")).is_some_and(|g| !g.visible));
+    assert!(walk.detail.starts_with("walked "), "{}", walk.detail);
+    let at = next.robot.position_m;
+    assert!(at.x > 5.0 && at.x < 6.38 - 0.2, "stopped at {at:?}");
+    assert!(walk.duration_s > 4.0 / 0.8 - 1e-9, "{walk:?}");
+    assert!(next.object(&id("green_box")).is_some_and(|g| g.visible));
+    // Now the box is known: the same walk is refused at once, and the robot stays where it stopped.
+    let again = env.execute(&Primitive::walk_to(Target::beside("platform", Side::West)));
+    assert_eq!(again.failure, Some(FailureReason::Blocked), "{again:?}");
+    assert!(!again.detail.starts_with("walked "), "{}", again.detail);
+    assert_eq!(env.observe().robot.position_m, at);
 }
 
 /// A crate whose straight push to the south-east hits a kerb the robot knows, whose push south-then-east hits
