@@ -64,6 +64,14 @@ const APPROACH_GAP_M: f64 = 0.05;
 const NEAR_END_M: f64 = 0.25;
 const NEAR_END_YAW_RAD: f64 = 0.4;
 const NEAR_END_STALL_S: f64 = 1.5;
+/// How far a walk may push a box before it stops (a walk that brushes a box moves it a few centimetres).
+/// Without the stop, a look walk whose end point lay in a box the robot had not seen shoved it 0.5 m, and the
+/// walk beside it that followed shoved it 1.2 m more, away from the platform its stair needed
+/// (`l1-s2026-034`, physics).
+const WALK_SHOVE_M: f64 = 0.15;
+/// A box this close to the body (beyond half its length) when a walk begins is one it touches: leaving it may
+/// nudge it, and that does not stop the walk.
+const WALK_TOUCH_M: f64 = 0.1;
 
 /// Extra clearance kept round a box the robot walks round to push, metres, and the straight run-in to
 /// the approach pose from outside it.
@@ -370,9 +378,33 @@ impl Attempt<'_> {
 
     /// Walks along `path` to its end, facing `yaw_rad` there.
     fn follow(&mut self, path: &[Vec2], yaw_rad: f64, what: &str) -> Result<(), Failure> {
+        self.follow_minding(path, yaw_rad, what, false)
+    }
+
+    /// [`Self::follow`]; with `no_shoving`, the walk stops as soon as the body has pushed a box
+    /// [`WALK_SHOVE_M`] from where it stood when the walk began (a walk is not a push: the body would shove a
+    /// box it had not seen, or one whose estimate was off, out of the place a plan counts on).
+    fn follow_minding(
+        &mut self,
+        path: &[Vec2],
+        yaw_rad: f64,
+        what: &str,
+        no_shoving: bool,
+    ) -> Result<(), Failure> {
         let Some(&end) = path.last() else {
             return Ok(());
         };
+        // Boxes the body already touches may be nudged as it leaves them.
+        let start = self.s.world.robot().position_m.xy();
+        let touching = self.s.task.robot.length_m / 2.0 + WALK_TOUCH_M;
+        let boxes_at: Vec<(ObjectId, Vec2)> = self
+            .s
+            .world
+            .objects()
+            .filter(|o| no_shoving && o.kind == arbornav_core::ObjectKind::Box)
+            .filter(|o| o.footprint().distance_to_point(start) > touching)
+            .map(|o| (o.id.clone(), o.position_m))
+            .collect();
         let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
         let timeout_s = length / 0.3 + 10.0;
         let level_z = self.s.world.robot().position_m.z;
@@ -430,8 +462,36 @@ impl Attempt<'_> {
                     format!("the robot did not reach {what} within {timeout_s:.0} s"),
                 ));
             }
-            self.control_step(SkillKind::WalkTo, &goal, &final_goal)?;
+            let pressed = self.control_step(SkillKind::WalkTo, &goal, &final_goal)?;
+            if let Some((id, moved)) = self.shoved(&boxes_at, &pressed) {
+                if !self.s.perception.knows(&id) {
+                    self.met.push(id.clone());
+                }
+                let here = self.s.world.robot().position_m.xy();
+                return Err(failure(
+                    FailureReason::Blocked,
+                    format!(
+                        "the robot ran into {id} {:.2} m short of {what} and stopped, having pushed it {:.2} m",
+                        here.distance(end),
+                        moved
+                    ),
+                ));
+            }
         }
+    }
+
+    /// The first box of `pressed` (what the body pressed against in the last control step) that stands
+    /// [`WALK_SHOVE_M`] or more from where `boxes_at` says it stood, with how far it moved.
+    fn shoved(
+        &self,
+        boxes_at: &[(ObjectId, Vec2)],
+        pressed: &[ObjectId],
+    ) -> Option<(ObjectId, f64)> {
+        pressed.iter().find_map(|id| {
+            let (_, at) = boxes_at.iter().find(|(b, _)| b == id)?;
+            let moved = self.s.world.object(id)?.position_m.distance(*at);
+            (moved >= WALK_SHOVE_M).then(|| (id.clone(), moved))
+        })
     }
 
     fn walk(&mut self, primitive: &Primitive) -> Result<String, Failure> {
@@ -446,7 +506,9 @@ impl Attempt<'_> {
             Some(t) => t.to_string(),
             None => "the target".to_string(),
         };
-        self.follow(&path, effect.robot.yaw_rad, &what)?;
+        // On a top, the body is above the boxes beside it; what it presses there is not in its way.
+        let on_ground = self.s.world.robot().standing_on.is_none();
+        self.follow_minding(&path, effect.robot.yaw_rad, &what, on_ground)?;
         let p = self.s.world.robot().position_m;
         Ok(format!("walked to ({:.2}, {:.2})", p.x, p.y))
     }

@@ -128,3 +128,40 @@ fn pushing_the_immovable_blue_box_of_s1_fails_as_immovable_in_time() {
         Some(arbornav_core::Movability::Immovable)
     );
 }
+
+/// A walk on the ground is not a push. In `l1-s2026-034` the first look walk ends where a box stands that
+/// the robot has not seen (at (4.45, 2.35)): the body used to shove it 0.54 m south, and the walk beside it
+/// that followed shoved it 1.2 m more, off the platform its stair needed. Now the walk stops once the box
+/// has moved 0.15 m, fails `blocked`, and the box is met.
+#[test]
+fn a_walk_that_runs_into_a_box_stops_instead_of_shoving_it() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/suites/standard/l1-s2026-034.toml");
+    let scenario = Scenario::from_path(&path).expect("suite scene");
+    let mut env = PhysicsEnv::with_controller(
+        &scenario,
+        8412875994527556851,
+        PolicyController::new(policies()),
+    );
+    let brown = arbornav_core::ObjectId::from("brown_box");
+    assert!(
+        env.observe().object(&brown).is_none(),
+        "the box starts unseen"
+    );
+    let start = env.world().object(&brown).expect("box").position_m;
+    let out = env.execute(&Primitive::walk_to(Target::point(4.5, 2.5)));
+    assert_eq!(out.failure, Some(FailureReason::Blocked), "{out:?}");
+    assert!(
+        out.detail.contains("ran into an unseen obstacle") && !out.detail.contains("brown_box"),
+        "{}",
+        out.detail
+    );
+    let moved = env
+        .world()
+        .object(&brown)
+        .expect("box")
+        .position_m
+        .distance(start);
+    assert!(moved < 0.2, "the walk shoved the box {moved:.2} m");
+    assert!(env.observe().object(&brown).is_some(), "the box is met");
+}
