@@ -420,7 +420,8 @@ fn round_key(v: f64) -> i64 {
 }
 
 /// Evaluates primitives on one state of a model. Exact mode (public API) runs A* and records paths; search
-/// mode answers walks from a precomputed distance field and memoises the re-approach walks of L pushes.
+/// mode answers walks from a precomputed distance field, memoises the re-approach walks of L pushes and
+/// leaves the sentences of successful walks and pushes empty (the search never reads them).
 pub(crate) struct StateCheck<'m, 'g, 'c> {
     model: &'m SceneModel,
     grid: &'g AreaGrid,
@@ -575,7 +576,11 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
             robot,
             moved: None,
             duration_s: len / speed,
-            detail: format!("walked {len:.2} m to {}", fmt_pt(goal)),
+            detail: if self.memo.is_some() {
+                String::new()
+            } else {
+                format!("walked {len:.2} m to {}", fmt_pt(goal))
+            },
             robot_path: path,
             box_path: Vec::new(),
         })
@@ -720,29 +725,36 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         let mut robot = m.robot.clone();
         robot.position_m = Vec3::new(route.robot_end.x, route.robot_end.y, m.robot.position_m.z);
         robot.yaw_rad = route.dir_end.y.atan2(route.dir_end.x);
-        let how = match k {
-            0 => String::new(),
-            1 => format!(
-                " (L-shaped: {} then {})",
-                compass(Vec2::new(d.x, 0.0)),
-                compass(Vec2::new(0.0, d.y))
-            ),
-            _ => format!(
-                " (L-shaped: {} then {})",
-                compass(Vec2::new(0.0, d.y)),
-                compass(Vec2::new(d.x, 0.0))
-            ),
+        // The search throws the sentence away: it is not written there (formatting was a few per cent of
+        // a search's time).
+        let detail = if self.memo.is_some() {
+            String::new()
+        } else {
+            let how = match k {
+                0 => String::new(),
+                1 => format!(
+                    " (L-shaped: {} then {})",
+                    compass(Vec2::new(d.x, 0.0)),
+                    compass(Vec2::new(0.0, d.y))
+                ),
+                _ => format!(
+                    " (L-shaped: {} then {})",
+                    compass(Vec2::new(0.0, d.y)),
+                    compass(Vec2::new(d.x, 0.0))
+                ),
+            };
+            format!(
+                "{object} moved {:.2} m {} to {}{how}",
+                d.length(),
+                compass(d * (1.0 / d.length())),
+                fmt_pt(to)
+            )
         };
         Ok(Effect {
             robot,
             moved: Some((object.clone(), to)),
             duration_s: route.duration_s,
-            detail: format!(
-                "{object} moved {:.2} m {} to {}{how}",
-                d.length(),
-                compass(d * (1.0 / d.length())),
-                fmt_pt(to)
-            ),
+            detail,
             robot_path: route.path,
             box_path: {
                 let mut pts = vec![from];
