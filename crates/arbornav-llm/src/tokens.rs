@@ -62,7 +62,8 @@ const MEMO_MIN_BYTES: usize = 512;
 /// Most texts remembered; the memo starts afresh beyond that (it only ever saves time).
 const MEMO_ENTRIES: usize = 256;
 
-type Memo = std::collections::HashMap<(&'static str, String), u32>;
+/// Counts by tokenizer name, then by text.
+type Memo = std::collections::HashMap<&'static str, std::collections::HashMap<String, u32>>;
 
 fn count_with(tokenizer: Tokenizer, bpe: &CoreBPE, text: &str) -> u32 {
     let count = || saturating_u32(bpe.encode_ordinary(text).len());
@@ -77,15 +78,16 @@ fn count_with(tokenizer: Tokenizer, bpe: &CoreBPE, text: &str) -> u32 {
         memo.lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
     };
-    if let Some(&n) = lock().get(&(name, text.to_owned())) {
+    if let Some(&n) = lock().get(name).and_then(|m| m.get(text)) {
         return n;
     }
     let n = count();
     let mut m = lock();
-    if m.len() >= MEMO_ENTRIES {
-        m.clear();
+    let counts = m.entry(name).or_default();
+    if counts.len() >= MEMO_ENTRIES {
+        counts.clear();
     }
-    m.insert((name, text.to_owned()), n);
+    counts.insert(text.to_owned(), n);
     n
 }
 

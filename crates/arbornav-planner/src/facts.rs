@@ -419,15 +419,17 @@ impl SceneFacts {
         let goal_top = belief.object(&facts.goal).map(|g| g.top_m());
         facts.goal_seen = goal_top.is_some();
         facts.goal_top_m = goal_top.map(cm);
-        // Every walk beside an object and every climb, checked on the one belief at once.
+        // Every walk beside an object and every climb, checked on the one belief at once: per object in
+        // order, its four walks (on the ground, not for a wall), then its climb.
         let on_ground = belief.robot.standing_on.is_none();
+        let walks_beside = |o: &ObjectFacts| on_ground && o.kind != ObjectKind::Wall;
         let mut checks = Vec::new();
         for o in facts
             .objects
             .iter()
             .filter(|o| belief.object(&o.id).is_some())
         {
-            if on_ground && o.kind != ObjectKind::Wall {
+            if walks_beside(o) {
                 checks.extend(Side::ALL.into_iter().map(|side| Primitive::WalkTo {
                     target: Target::Beside {
                         object: o.id.clone(),
@@ -439,30 +441,22 @@ impl SceneFacts {
                 object: o.id.clone(),
             });
         }
-        let mut ok = checks.iter().zip(belief.feasible_each(&checks));
+        let mut ok = belief.feasible_each(&checks).into_iter();
         for o in &mut facts.objects {
             let Some(m) = belief.object(&o.id) else {
                 continue;
             };
             let f = &m.footprint;
             let on_it = belief.robot.standing_on.as_ref() == Some(&o.id);
-            let mut walk_sides = Vec::new();
-            let mut climbable = false;
-            for (p, is_ok) in ok.by_ref() {
-                match p {
-                    Primitive::WalkTo {
-                        target: Target::Beside { side, .. },
-                    } => {
-                        if is_ok {
-                            walk_sides.push(*side);
-                        }
-                    }
-                    _ => {
-                        climbable = is_ok;
-                        break;
-                    }
-                }
-            }
+            let walk_sides: Vec<Side> = if walks_beside(o) {
+                Side::ALL
+                    .into_iter()
+                    .filter(|_| ok.next() == Some(true))
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let climbable = ok.next() == Some(true);
             o.derived = Some(DerivedFacts {
                 edges_m: [cm(f.min.x), cm(f.max.x), cm(f.min.y), cm(f.max.y)],
                 top_m: cm(m.top_m()),

@@ -394,17 +394,21 @@ impl Attempt<'_> {
         let Some(&end) = path.last() else {
             return Ok(());
         };
-        // Boxes the body already touches may be nudged as it leaves them.
+        // The boxes a shove stops the walk for, where they stand now; those the body already touches may be
+        // nudged as it leaves them.
         let start = self.s.world.robot().position_m.xy();
         let touching = self.s.task.robot.length_m / 2.0 + WALK_TOUCH_M;
-        let boxes_at: Vec<(ObjectId, Vec2)> = self
-            .s
-            .world
-            .objects()
-            .filter(|o| no_shoving && o.kind == arbornav_core::ObjectKind::Box)
-            .filter(|o| o.footprint().distance_to_point(start) > touching)
-            .map(|o| (o.id.clone(), o.position_m))
-            .collect();
+        let boxes_at: Vec<(ObjectId, Vec2)> = if no_shoving {
+            self.s
+                .world
+                .objects()
+                .filter(|o| o.kind == arbornav_core::ObjectKind::Box)
+                .filter(|o| o.footprint().distance_to_point(start) > touching)
+                .map(|o| (o.id.clone(), o.position_m))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
         let timeout_s = length / 0.3 + 10.0;
         let level_z = self.s.world.robot().position_m.z;
