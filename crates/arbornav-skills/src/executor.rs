@@ -119,6 +119,16 @@ const RETURN_INSIDE_M: f64 = 0.3;
 /// Farthest the robot's centre may be from an object's footprint for climb_onto to start, metres.
 const CLIMB_START_MAX_M: f64 = 0.9;
 
+/// A box climbed from the ground is climbed towards an object standing within this gap of one of its faces
+/// (`Attempt::brace`), metres: about what a push "beside" something leaves, with room for a box that
+/// stopped short.
+const BRACE_GAP_M: f64 = 0.3;
+/// How far such an object must overlap the face along it to hold the box, metres.
+const BRACE_OVERLAP_M: f64 = 0.1;
+/// A climb that ends farther than this from the middle of the top walks there (`Attempt::centre_on`),
+/// metres.
+const CLIMB_CENTRE_M: f64 = 0.1;
+
 /// Why a skill stopped short.
 struct Failure {
     reason: FailureReason,

@@ -165,3 +165,72 @@ fn a_walk_that_runs_into_a_box_stops_instead_of_shoving_it() {
     assert!(moved < 0.2, "the walk shoved the box {moved:.2} m");
     assert!(env.observe().object(&brown).is_some(), "the box is met");
 }
+
+/// A box climbed from the ground is climbed towards what stands beside it, and the climb ends in the middle
+/// of its top. In `l1-s2026-030` purple_box (7 kg) is pushed east to beside the platform's north side, which
+/// leaves the robot west of it: climbed from there, the body shoved it 2.7 m east, off the feasible area, and
+/// the stair was gone. Now the robot walks round to its north side and climbs south, pressing it against the
+/// platform, and ends where the plan's next climb starts from.
+#[test]
+fn a_box_beside_the_platform_is_climbed_towards_it_and_stays_put() {
+    use arbornav_core::{ObjectId, Side};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/suites/standard/l1-s2026-030.toml");
+    let scenario = Scenario::from_path(&path).expect("suite scene");
+    let mut env = PhysicsEnv::with_controller(
+        &scenario,
+        10893243903146423531,
+        PolicyController::new(policies()),
+    );
+    let purple = ObjectId::from("purple_box");
+    let platform = ObjectId::from("platform");
+    // The episode's first step: a look walk through the gap (stuck short of it) shows the platform.
+    let _ = env.observe();
+    let _ = env.execute(&Primitive::walk_to(Target::point(4.5, 2.5)));
+    assert!(
+        env.observe().object(&platform).is_some(),
+        "the platform is seen"
+    );
+    let out = env.execute(&Primitive::push_to(
+        purple.clone(),
+        Target::beside(platform.clone(), Side::North),
+    ));
+    assert_eq!(out.failure, None, "{out:?}");
+    let pushed = env.world().object(&purple).expect("box").position_m;
+    let robot = env.world().robot().position_m.xy();
+    assert!(
+        robot.x < pushed.x - 0.5,
+        "the push leaves the robot west of the box: {robot:?}, box {pushed:?}"
+    );
+    let out = env.execute(&Primitive::climb_onto(purple.clone()));
+    assert_eq!(out.failure, None, "{out:?}");
+    let box_now = env.world().object(&purple).expect("box").position_m;
+    let moved = box_now.distance(pushed);
+    assert!(moved < 0.3, "the climb shoved the box {moved:.2} m");
+    // At most pressed against the platform: nearer it than before, not away from it.
+    let gap = |at: arbornav_core::Vec2| {
+        let p = env.world().object(&platform).expect("platform").footprint();
+        let b = env.world().object(&purple).expect("box").footprint();
+        let d = at - b.center();
+        arbornav_core::Rect {
+            min: b.min + d,
+            max: b.max + d,
+        }
+        .gap(&p)
+    };
+    assert!(
+        gap(box_now) <= gap(pushed) + 0.02,
+        "the box moved away from the platform: {:.2} m → {:.2} m",
+        gap(pushed),
+        gap(box_now)
+    );
+    let r = env.world().robot();
+    assert_eq!(r.standing_on.as_ref(), Some(&purple));
+    let off = r.position_m.xy().distance(box_now);
+    assert!(
+        off <= 0.15,
+        "the climb ended {off:.2} m from the middle of the top"
+    );
+    let out = env.execute(&Primitive::climb_onto(platform.clone()));
+    assert_eq!(out.failure, None, "{out:?}");
+}

@@ -23,6 +23,7 @@ impl Attempt<'_> {
         {
             return Err(failure(e.reason, e.detail));
         }
+        self.brace(object, near)?;
         let goal = SkillGoal::Climb {
             object: object.clone(),
         };
@@ -57,6 +58,7 @@ impl Attempt<'_> {
         let mut best_at = self.s.time_s;
         loop {
             if goal.reached(&self.s.world)? {
+                self.centre_on(object)?;
                 let top = self.s.world.object(object).map_or(0.0, |o| o.top_m());
                 return Ok(format!("climbed onto {object} ({top:.2} m)"));
             }
@@ -92,6 +94,104 @@ impl Attempt<'_> {
                 });
             }
             self.control_step(SkillKind::ClimbOnto, &goal, &goal)?;
+        }
+    }
+}
+
+impl Attempt<'_> {
+    /// From the ground, climbs a box towards what stands beside it: walks round to the side opposite the
+    /// object within [`BRACE_GAP_M`] of one of its faces (the highest such object, the next step of a
+    /// stair, first; then the nearest), so that the body presses the box against it instead of shoving it
+    /// across the floor. A box pushed beside the platform from one side and then climbed from that side
+    /// slid away under the climbing body: 2.7 m out of the feasible area (`l1-s2026-030`), or 1.5 m away
+    /// from the box it was to be climbed from (`l2-s2026-027`). Nothing to do on a top, for what is not a
+    /// box, when nothing known stands beside it, or when the robot already climbs towards it. When there is
+    /// no way round, the climb starts from where the robot is; a walk round that stops farther than
+    /// [`CLIMB_START_MAX_M`] from the box fails the climb (`near`: whether it was that close before).
+    fn brace(&mut self, object: &ObjectId, near: bool) -> Result<(), Failure> {
+        if self.s.world.robot().standing_on.is_some() {
+            return Ok(());
+        }
+        let Some(b) = self
+            .s
+            .world
+            .object(object)
+            .filter(|o| o.kind == ObjectKind::Box)
+        else {
+            return Ok(());
+        };
+        let (fp, at, size, top) = (b.footprint(), b.position_m, b.size_m, b.top_m());
+        // Each known object beside one face (overlapping it along the face by 10 cm or more): the direction
+        // towards it, whether it is higher, and the gap.
+        let mut beside: Vec<(bool, f64, Vec2, ObjectId)> = self
+            .s
+            .world
+            .objects()
+            .filter(|o| o.id != *object && self.s.perception.knows(&o.id))
+            .filter_map(|o| {
+                let f = o.footprint();
+                let s = fp.separation(&f);
+                let c = f.center() - fp.center();
+                let dir = if s.y <= -BRACE_OVERLAP_M && (0.0..=BRACE_GAP_M).contains(&s.x) {
+                    Vec2::new(c.x.signum(), 0.0)
+                } else if s.x <= -BRACE_OVERLAP_M && (0.0..=BRACE_GAP_M).contains(&s.y) {
+                    Vec2::new(0.0, c.y.signum())
+                } else {
+                    return None;
+                };
+                Some((o.top_m() > top + 0.02, s.x.max(s.y), dir, o.id.clone()))
+            })
+            .collect();
+        beside.sort_by(|a, b| {
+            b.0.cmp(&a.0)
+                .then(a.1.total_cmp(&b.1))
+                .then_with(|| a.3.cmp(&b.3))
+        });
+        let Some(&(_, _, dir, _)) = beside.first() else {
+            return Ok(());
+        };
+        let rel = self.s.world.robot().position_m.xy() - at;
+        let from = side_facing(Vec2::new(rel.x / size.x, rel.y / size.y));
+        if from.normal().dot(dir) < -0.5 {
+            return Ok(());
+        }
+        match self.approach_box(object, dir) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                let still_near = self.s.world.object(object).is_some_and(|o| {
+                    o.footprint()
+                        .distance_to_point(self.s.world.robot().position_m.xy())
+                        <= CLIMB_START_MAX_M
+                });
+                if still_near || (near && e.reason == FailureReason::Unreachable) {
+                    Ok(())
+                } else {
+                    Err(e)
+                }
+            }
+        }
+    }
+}
+
+impl Attempt<'_> {
+    /// After a climb, walks to the middle of the top, where the skill rules put a climbing robot and plans
+    /// are made from: the climb policy stops as soon as the body is on the top, 10 cm inside an edge, and a
+    /// 0.95 m box climbed from its far side left the robot 0.92 m from the next step, beyond the reach the
+    /// plan counted on (`l2-s2026-027`). A walk that stops short with the robot still on the top keeps the
+    /// climb a success.
+    fn centre_on(&mut self, object: &ObjectId) -> Result<(), Failure> {
+        let Some(centre) = self.s.world.object(object).map(|o| o.position_m) else {
+            return Ok(());
+        };
+        let r = self.s.world.robot();
+        let (here, yaw) = (r.position_m.xy(), r.yaw_rad);
+        if here.distance(centre) <= CLIMB_CENTRE_M {
+            return Ok(());
+        }
+        let what = format!("the middle of {object}");
+        match self.follow(&[here, centre], yaw, &what) {
+            Err(e) if self.s.world.robot().standing_on.as_ref() != Some(object) => Err(e),
+            _ => Ok(()),
         }
     }
 }

@@ -168,7 +168,7 @@ impl Attempt<'_> {
     }
 
     /// Walks to the approach pose behind the box for a push along `dir`.
-    fn approach_box(&mut self, object: &ObjectId, dir: Vec2) -> Result<(), Failure> {
+    pub(super) fn approach_box(&mut self, object: &ObjectId, dir: Vec2) -> Result<(), Failure> {
         let (size, at) = match self.s.world.object(object) {
             Some(o) => (o.size_m, o.position_m),
             None => {
