@@ -23,7 +23,7 @@ impl Attempt<'_> {
         {
             return Err(failure(e.reason, e.detail));
         }
-        self.brace(object, near)?;
+        self.brace(object)?;
         let goal = SkillGoal::Climb {
             object: object.clone(),
         };
@@ -96,9 +96,7 @@ impl Attempt<'_> {
             self.control_step(SkillKind::ClimbOnto, &goal, &goal)?;
         }
     }
-}
 
-impl Attempt<'_> {
     /// From the ground, climbs a box towards what stands beside it: walks round to the side opposite the
     /// object within [`BRACE_GAP_M`] of one of its faces (the highest such object, the next step of a
     /// stair, first; then the nearest), so that the body presses the box against it instead of shoving it
@@ -107,8 +105,8 @@ impl Attempt<'_> {
     /// from the box it was to be climbed from (`l2-s2026-027`). Nothing to do on a top, for what is not a
     /// box, when nothing known stands beside it, or when the robot already climbs towards it. When there is
     /// no way round, the climb starts from where the robot is; a walk round that stops farther than
-    /// [`CLIMB_START_MAX_M`] from the box fails the climb (`near`: whether it was that close before).
-    fn brace(&mut self, object: &ObjectId, near: bool) -> Result<(), Failure> {
+    /// [`CLIMB_START_MAX_M`] from the box fails the climb with the walk's reason.
+    fn brace(&mut self, object: &ObjectId) -> Result<(), Failure> {
         if self.s.world.robot().standing_on.is_some() {
             return Ok(());
         }
@@ -155,27 +153,19 @@ impl Attempt<'_> {
         if from.normal().dot(dir) < -0.5 {
             return Ok(());
         }
-        match self.approach_box(object, dir) {
-            Ok(()) => Ok(()),
-            Err(e) => {
-                let still_near = self.s.world.object(object).is_some_and(|o| {
-                    o.footprint()
-                        .distance_to_point(self.s.world.robot().position_m.xy())
-                        <= CLIMB_START_MAX_M
-                });
-                if still_near || (near && e.reason == FailureReason::Unreachable) {
-                    Ok(())
-                } else {
-                    Err(e)
-                }
-            }
-        }
+        // A walk round that found no way did not move the robot: the climb starts from where it is.
+        self.approach_box(object, dir).or_else(|e| {
+            let near = self.s.world.object(object).is_some_and(|o| {
+                o.footprint()
+                    .distance_to_point(self.s.world.robot().position_m.xy())
+                    <= CLIMB_START_MAX_M
+            });
+            if near { Ok(()) } else { Err(e) }
+        })
     }
-}
 
-impl Attempt<'_> {
     /// After a climb, walks to the middle of the top, where the skill rules put a climbing robot and plans
-    /// are made from: the climb policy stops as soon as the body is on the top, 10 cm inside an edge, and a
+    /// are made from: the climb policy stops as soon as the body is on the top, 8 cm inside an edge, and a
     /// 0.95 m box climbed from its far side left the robot 0.92 m from the next step, beyond the reach the
     /// plan counted on (`l2-s2026-027`). A walk that stops short with the robot still on the top keeps the
     /// climb a success.
