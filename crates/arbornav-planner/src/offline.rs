@@ -12,7 +12,8 @@
 //!   it that opens the next climb; a stair just over the climb limit at the estimates makes it look at its
 //!   uncertain boxes from closer; otherwise it explores: walks beside the goal (pushing one box out of the
 //!   way first if needed) and walks that end facing the cells no observation has covered (`unseen_m`),
-//!   rated alike by what they reveal per second.
+//!   rated alike by what they reveal per second. When none of those would show anything new and the
+//!   search ran out of budget, it searches again with five times the budget.
 //! * **evaluator**: r(n) = progress − difficulty (push 0.25, climb 0.1, walk 0.05, plus 0.01 per second the
 //!   primitive takes in the belief model; a climb earns 0.3 × its rise / goal height), and executable =
 //!   [`SceneModel::check`] in the belief state the node's ancestors leave.
@@ -25,6 +26,8 @@
 //! It is not a language model: it does not read the instruction's words, and it plans only with the
 //! candidate primitives of [`shortest_plans`]. It exists so that the whole system runs offline and
 //! deterministically, and as a strong, cheap baseline for the planner's machinery.
+//!
+//! [`shortest_plans`]: arbornav_rules::shortest_plans
 //!
 //! It stays one file (about 1,150 lines before its tests): the four roles' answers are one belief model
 //! and one set of helpers (exploration, clearing plans, ratings from the same search), and a change to how
@@ -39,7 +42,9 @@ use arbornav_core::{FailureReason, ObjectId, Primitive, Side, SkillKind, Target,
 use arbornav_llm::{
     BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage,
 };
-use arbornav_rules::{Plan, SceneModel, SearchLimits, candidate_primitives, shortest_plans};
+use arbornav_rules::{
+    Plan, SceneModel, SearchBudget, SearchLimits, candidate_primitives, shortest_plans_within,
+};
 use arbornav_trace::LlmRole;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -59,8 +64,22 @@ pub struct OfflineModel {
     count_schema_tokens: bool,
     /// Search results by belief state (the search is a pure function of it), shared by clones: the same
     /// belief recurs across roles of one step and across episodes of one scenario.
-    cache: Arc<Mutex<BTreeMap<String, Vec<Plan>>>>,
+    cache: Arc<Mutex<SearchCache>>,
 }
+
+/// Most states the proposer's search expands when nothing is left to explore ([`SearchLimits::max_expansions`]
+/// is 600 otherwise): five times the budget, spent only where a walk would show nothing new.
+const DEEP_SEARCH_EXPANSIONS: usize = 3_000;
+
+/// And most primitives it evaluates (about 0.15 s): in a field of a hundred boxes a state has thousands of
+/// pushes, and 3 000 expansions there tripled the episode's time (`l5-s2026-018`: 16 → 53 s).
+const DEEP_SEARCH_BUDGET: SearchBudget = SearchBudget {
+    max_evaluations: Some(100_000),
+    time_limit: None,
+};
+
+/// Search results by the JSON of (belief, goal, limits): the plans, and whether the search was complete.
+type SearchCache = BTreeMap<String, (Vec<Plan>, bool)>;
 
 /// Most belief states whose search results are kept; the cache is emptied when it is full.
 const SEARCH_CACHE_ENTRIES: usize = 4096;
@@ -240,9 +259,26 @@ impl OfflineModel {
 
     /// `shortest_plans` on the belief, memoized.
     fn search(&self, belief: &SceneModel, goal: &ObjectId, max_steps: u32) -> Vec<Plan> {
-        let limits = self.limits(max_steps);
-        let key = serde_json::to_string(&(belief, goal, &limits)).unwrap_or_default();
-        let lock = |c: &Mutex<BTreeMap<String, Vec<Plan>>>| {
+        self.search_with(
+            belief,
+            goal,
+            &self.limits(max_steps),
+            &SearchBudget::default(),
+        )
+        .0
+    }
+
+    /// `shortest_plans_within` on the belief with these limits and budget, memoized: the plans, and whether
+    /// the search was complete (so that an empty list proves there is no plan within the limits).
+    fn search_with(
+        &self,
+        belief: &SceneModel,
+        goal: &ObjectId,
+        limits: &SearchLimits,
+        budget: &SearchBudget,
+    ) -> (Vec<Plan>, bool) {
+        let key = serde_json::to_string(&(belief, goal, limits, budget)).unwrap_or_default();
+        let lock = |c: &Mutex<SearchCache>| {
             // A poisoned cache only means another episode panicked mid-insert: the data is still plain.
             c.lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -254,7 +290,8 @@ impl OfflineModel {
         {
             return hit;
         }
-        let plans = shortest_plans(belief, goal, &limits).plans;
+        let result = shortest_plans_within(belief, goal, limits, budget);
+        let found = (result.plans, result.complete);
         if !key.is_empty() {
             let mut c = self
                 .cache
@@ -263,9 +300,9 @@ impl OfflineModel {
             if c.len() >= SEARCH_CACHE_ENTRIES {
                 c.clear();
             }
-            c.insert(key, plans.clone());
+            c.insert(key, found.clone());
         }
-        plans
+        found
     }
 
     /// A plan that starts with a walk within the top the robot stands on, towards an object higher than it
@@ -409,15 +446,17 @@ impl OfflineModel {
         // on a box already (a little farther from the next top than the margin allows, it must still climb
         // on; from the ground, a second search would double the cost of every exploring step).
         let plain = belief.robot.standing_on.is_some().then_some(belief);
-        for b in std::iter::once(&Self::planning(belief.clone())).chain(plain) {
-            let found: Vec<Plan> = self
-                .search(b, goal, max_steps)
-                .into_iter()
-                .filter(allowed)
-                .collect();
+        let searched = [Self::planning(belief.clone())];
+        let searched: Vec<&SceneModel> = searched.iter().chain(plain).collect();
+        let mut cut_short = false;
+        for b in &searched {
+            let (found, complete) =
+                self.search_with(b, goal, &self.limits(max_steps), &SearchBudget::default());
+            let found: Vec<Plan> = found.into_iter().filter(allowed).collect();
             if !found.is_empty() {
                 return found;
             }
+            cut_short |= !complete;
         }
         // On a top from which no plan leaves (the body stopped short of where the climb would have put it, or
         // a push left the box farther from the next top than planned): walk within the top towards a higher
@@ -461,7 +500,7 @@ impl OfflineModel {
             .map(|c| Vec2::new(c[0], c[1]))
             .collect();
         let fits = |p: &Plan| allowed(p) && p.len() <= max_steps as usize;
-        explore(
+        let (looks, revealing) = explore(
             belief,
             goal,
             &uncertain,
@@ -469,7 +508,29 @@ impl OfflineModel {
             &unseen,
             &fits,
             rule,
-        )
+        );
+        // Nothing left to see, and the search ran out of budget before it proved there is no plan: search
+        // longer before walking to places that show nothing (in physics, `l1-s2026-035`: once the push the
+        // rules had planned proved impossible, the five-primitive plan took 777 expansions, and the robot
+        // walked between two sides of the platform until its primitives ran out).
+        if !revealing && cut_short {
+            let deep = SearchLimits {
+                max_expansions: DEEP_SEARCH_EXPANSIONS,
+                ..self.limits(max_steps)
+            };
+            for b in &searched {
+                let found: Vec<Plan> = self
+                    .search_with(b, goal, &deep, &DEEP_SEARCH_BUDGET)
+                    .0
+                    .into_iter()
+                    .filter(allowed)
+                    .collect();
+                if !found.is_empty() {
+                    return found;
+                }
+            }
+        }
+        looks
     }
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng, rule: CellRule) -> Value {
@@ -748,7 +809,8 @@ const LOOK_RATE_BAND: f64 = 0.8;
 /// many unseen cells their end pose covers per second; when no plan would reveal [`LOOK_MIN_CELLS`] cells
 /// (or nothing is unseen) the order of [`explore_around`] stands. The walks towards the middle of the area
 /// (the goal not seen yet) and a push that clears the way to the goal come first, and alone, as long as
-/// one of them reveals anything.
+/// one of them reveals anything. With whether what it offers reveals anything (`false`: nothing is left
+/// to see from anywhere the robot can walk to, or nothing unseen is known).
 fn explore(
     belief: &SceneModel,
     goal: &ObjectId,
@@ -757,18 +819,18 @@ fn explore(
     unseen: &[Vec2],
     allowed: &dyn Fn(&Plan) -> bool,
     rule: CellRule,
-) -> Vec<Plan> {
+) -> (Vec<Plan>, bool) {
     let closer: Vec<Plan> = look_closer(belief, goal, uncertain, hopeful)
         .into_iter()
         .filter(allowed)
         .collect();
     if hopeful && !closer.is_empty() {
-        return closer;
+        return (closer, true);
     }
     let (around, cleared) = explore_around(belief, goal, allowed);
     let around: Vec<Plan> = around.into_iter().filter(allowed).chain(closer).collect();
     if unseen.is_empty() || belief.robot.standing_on.is_some() {
-        return around;
+        return (around, false);
     }
     let unseen = &weighted(belief, goal, unseen);
     let mut rated: Vec<(usize, Plan)> = around
@@ -792,11 +854,12 @@ fn explore(
         .iter()
         .any(|(gain, p)| *gain >= LOOK_MIN_CELLS && first(p))
     {
-        return rated
+        let first: Vec<Plan> = rated
             .into_iter()
             .filter(|(gain, p)| *gain >= LOOK_MIN_CELLS && first(p))
             .map(|(_, p)| p)
             .collect();
+        return (first, true);
     }
     rated.extend(
         look_walks(belief, unseen, rule)
@@ -817,7 +880,7 @@ fn explore(
         }));
     }
     if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
-        return rated.into_iter().map(|(_, p)| p).collect();
+        return (rated.into_iter().map(|(_, p)| p).collect(), false);
     }
     // Again only what reveals something (see above), and of that only what reveals nearly as much per
     // second as the best: the tree takes the quickest plan it is offered, so a quick walk that shows a
@@ -839,7 +902,7 @@ fn explore(
             out.push(p);
         }
     }
-    out
+    (out, true)
 }
 
 /// The belief after `plan`, if every step of it runs on the belief.
