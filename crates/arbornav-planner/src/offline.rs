@@ -78,7 +78,8 @@ const DEEP_SEARCH_BUDGET: SearchBudget = SearchBudget {
     time_limit: None,
 };
 
-/// Search results by the JSON of (belief, goal, limits): the plans, and whether the search was complete.
+/// Search results by the JSON of (belief, goal, limits, budget): the plans, and whether the search was
+/// complete.
 type SearchCache = BTreeMap<String, (Vec<Plan>, bool)>;
 
 /// Most belief states whose search results are kept; the cache is emptied when it is full.
@@ -96,6 +97,15 @@ const HOPEFUL_CLIMB_M: f64 = 0.05;
 /// reached the goal in 7, one in 11, two in 13; but two made S3's plans longer, the full method's 4.8
 /// primitives 5.2.)
 const HOPEFUL_DEVIATIONS: f64 = 1.0;
+
+/// How far over the robot's climb limit an estimated rise may be and still be planned as a climb, metres:
+/// about one standard deviation of a height estimated from nearby (0.5 cm + 0.6 cm per metre: 0.8 cm at
+/// 0.5 m, 1.1 cm at 1 m). The executor climbs on the real heights, so such a climb either works or fails
+/// with the robot still on its level; planned around as impossible, a box at the limit that happened to
+/// look a centimetre higher was never used (`l2-s2026-013`: a 0.25 m box estimated 0.26 m from 0.3 m away,
+/// the only first step; `l2-s2026-035`: a 0.24 m box estimated 0.21 m below a 0.47 m one). One run of the
+/// suite, perfect controller: 2 cm reached the goal in 3 fewer episodes than 1 cm.
+const CLIMB_TOLERANCE_M: f64 = 0.01;
 
 /// How far inside a top's edge a walk on it ends, metres ([`OfflineModel::walk_on_top`]).
 const TOP_EDGE_M: f64 = 0.05;
@@ -209,13 +219,28 @@ impl OfflineModel {
     }
 
     fn belief(scene: &SceneFacts, max_steps: u32) -> SceneModel {
-        SceneModel::from_observation(&scene.to_task(max_steps), &scene.to_observation())
+        Self::tolerant(SceneModel::from_observation(
+            &scene.to_task(max_steps),
+            &scene.to_observation(),
+        ))
+    }
+
+    /// The belief with the climb limit [`CLIMB_TOLERANCE_M`] higher: a rise estimated just over the limit
+    /// is tried (the executor climbs on the real heights), not planned around as impossible.
+    fn tolerant(mut belief: SceneModel) -> SceneModel {
+        belief.robot_spec.max_climb_m += CLIMB_TOLERANCE_M;
+        belief
     }
 
     /// The belief, made more cautious by what failed from here: each walk or push that found no way
     /// (unreachable, or a walk blocked) means free space is smaller than estimated, so the robot's clearance
     /// grows by 5 cm (at most 15 cm).
-    fn cautious_belief(scene: &SceneFacts, max_steps: u32, failed: &[FailedFact]) -> SceneModel {
+    fn cautious_belief(
+        scene: &SceneFacts,
+        max_steps: u32,
+        failed: &[FailedFact],
+        bans: Bans,
+    ) -> SceneModel {
         let mut task = scene.to_task(max_steps);
         let n = failed
             .iter()
@@ -228,12 +253,13 @@ impl OfflineModel {
             .count()
             .min(3);
         task.robot.width_m += 0.1 * n as f64;
-        let mut model = SceneModel::from_observation(&task, &scene.to_observation());
+        let mut model =
+            Self::tolerant(SceneModel::from_observation(&task, &scene.to_observation()));
         // A box that could not be pushed from here is not pushed again from here (see `is_banned`): the
         // search must know, or its few best plans may all push it.
         for o in &mut model.objects {
             let probe = Primitive::push_to(o.id.clone(), Target::point(0.0, 0.0));
-            if is_banned(&probe, failed) {
+            if is_banned_by(&probe, failed, bans) {
                 o.movable = false;
             }
         }
@@ -438,10 +464,15 @@ impl OfflineModel {
         max_steps: u32,
         failed: &[FailedFact],
         rule: CellRule,
+        bans: Bans,
     ) -> Vec<Plan> {
         let goal = &scene.goal;
-        let allowed =
-            |p: &Plan| !p.is_empty() && p.primitives.first().is_some_and(|f| !is_banned(f, failed));
+        let allowed = |p: &Plan| {
+            !p.is_empty()
+                && p.primitives
+                    .first()
+                    .is_some_and(|f| !is_banned_by(f, failed, bans))
+        };
         // With a margin on the reach; on the belief itself too when that finds nothing and the robot stands
         // on a box already (a little farther from the next top than the margin allows, it must still climb
         // on; from the ground, a second search would double the cost of every exploring step).
@@ -463,6 +494,28 @@ impl OfflineModel {
         // object first.
         if let Some(plan) = self.walk_on_top(belief, goal, max_steps, failed, &allowed) {
             return vec![plan];
+        }
+        // The search ran out of budget before it proved there is no plan: search longer before exploring
+        // (in physics, `l1-s2026-035`: once the push the rules had planned proved impossible, the
+        // five-primitive plan took 777 expansions, and the robot walked between two sides of the platform
+        // until its primitives ran out; `l2-s2026-037`: a stair of three pushes, every box in view, and the
+        // robot walked to look at unseen cells instead).
+        if cut_short {
+            let deep = SearchLimits {
+                max_expansions: DEEP_SEARCH_EXPANSIONS,
+                ..self.limits(max_steps)
+            };
+            for b in &searched {
+                let found: Vec<Plan> = self
+                    .search_with(b, goal, &deep, &DEEP_SEARCH_BUDGET)
+                    .0
+                    .into_iter()
+                    .filter(allowed)
+                    .collect();
+                if !found.is_empty() {
+                    return found;
+                }
+            }
         }
         // Boxes whose estimates are uncertain, nearest first: looking at them from closer may reveal a stair.
         let here = belief.robot.position_m.xy();
@@ -500,7 +553,7 @@ impl OfflineModel {
             .map(|c| Vec2::new(c[0], c[1]))
             .collect();
         let fits = |p: &Plan| allowed(p) && p.len() <= max_steps as usize;
-        let (looks, revealing) = explore(
+        explore(
             belief,
             goal,
             &uncertain,
@@ -508,40 +561,30 @@ impl OfflineModel {
             &unseen,
             &fits,
             rule,
-        );
-        // Nothing left to see, and the search ran out of budget before it proved there is no plan: search
-        // longer before walking to places that show nothing (in physics, `l1-s2026-035`: once the push the
-        // rules had planned proved impossible, the five-primitive plan took 777 expansions, and the robot
-        // walked between two sides of the platform until its primitives ran out).
-        if !revealing && cut_short {
-            let deep = SearchLimits {
-                max_expansions: DEEP_SEARCH_EXPANSIONS,
-                ..self.limits(max_steps)
-            };
-            for b in &searched {
-                let found: Vec<Plan> = self
-                    .search_with(b, goal, &deep, &DEEP_SEARCH_BUDGET)
-                    .0
-                    .into_iter()
-                    .filter(allowed)
-                    .collect();
-                if !found.is_empty() {
-                    return found;
-                }
-            }
-        }
-        looks
+        )
     }
 
     fn propose(&self, f: &ProposerFacts, rng: &mut ChaCha8Rng, rule: CellRule) -> Value {
-        let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
+        // With nothing to offer under every ban, only what failed itself stays banned: a push that was
+        // blocked from here bars every push of that box from here, and with the box in the only gap and its
+        // one push blocked at the target (`l2-s2026-011`) the robot gave up with seven primitives left.
+        let mut plans = self.offered(f, rule, Bans::All);
+        if plans.is_empty() {
+            plans = self.offered(f, rule, Bans::Failed);
+        }
+        let chosen = pick(&plans, f.k as usize, rng);
+        json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
+    }
+
+    /// The plans the proposer may offer under `bans`, best first.
+    fn offered(&self, f: &ProposerFacts, rule: CellRule, bans: Bans) -> Vec<Plan> {
+        let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed, bans);
         // The tree holds each primitive in its normal form (metric targets on the 5 cm grid), and that is
         // what the evaluator rates and the executor runs: a plan is offered only if that form still works
         // on the belief (checked for the first few, those `pick` draws from). A look point 2 cm from an
         // obstacle's clearance can round into it, and a plan the evaluator rates not executable would be
         // offered again at every proposal.
-        let plans: Vec<Plan> = self
-            .plans(&belief, &f.scene, f.max_steps, &f.failed, rule)
+        self.plans(&belief, &f.scene, f.max_steps, &f.failed, rule, bans)
             .into_iter()
             .take(4 * f.k.max(1) as usize)
             .filter_map(|p| {
@@ -554,9 +597,7 @@ impl OfflineModel {
                         cost_s: p.cost_s,
                     })
             })
-            .collect();
-        let chosen = pick(&plans, f.k as usize, rng);
-        json!({"plans": chosen.iter().map(|p| json!({"steps": p.primitives})).collect::<Vec<_>>()})
+            .collect()
     }
 
     fn advise(&self, f: &AdvisorFacts, rule: CellRule) -> Value {
@@ -579,7 +620,7 @@ impl OfflineModel {
         if !f.new_objects.is_empty() {
             let names = join_ids(&f.new_objects);
             let best = self
-                .plans(&belief, &f.scene, f.steps_left, &[], rule)
+                .plans(&belief, &f.scene, f.steps_left, &[], rule, Bans::All)
                 .into_iter()
                 .next();
             let uses_new = |p: &Plan| {
@@ -643,7 +684,7 @@ impl OfflineModel {
     }
 
     fn edit(&self, f: &ArboristFacts, rng: &mut ChaCha8Rng, rule: CellRule) -> Value {
-        let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed);
+        let belief = Self::cautious_belief(&f.scene, f.max_steps, &f.failed, Bans::All);
         // Belief state after each node (ids grow with depth, so parents come first); None = infeasible.
         let mut states: BTreeMap<u32, Option<SceneModel>> = BTreeMap::new();
         let mut paths: BTreeMap<u32, Vec<String>> = BTreeMap::new();
@@ -695,7 +736,7 @@ impl OfflineModel {
             .map(|(_, p)| p.join(" ; "))
             .collect();
         let plans: Vec<Plan> = self
-            .plans(&belief, &f.scene, f.max_steps, &f.failed, rule)
+            .plans(&belief, &f.scene, f.max_steps, &f.failed, rule, Bans::All)
             .into_iter()
             .filter(|p| !existing.contains(&p.key()))
             .collect();
@@ -720,6 +761,22 @@ fn is_banned_object(id: &ObjectId, failed: &[FailedFact]) -> bool {
 /// pushed from anywhere (immovable is a property of the box, not of where the robot stood), or the very
 /// push that was blocked from anywhere (what blocks a box's way does not depend on where the robot stood).
 fn is_banned(p: &Primitive, failed: &[FailedFact]) -> bool {
+    is_banned_by(p, failed, Bans::All)
+}
+
+/// Which failures bar a primitive (see [`is_banned`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Bans {
+    /// Every rule of [`is_banned`].
+    All,
+    /// Only what failed itself: the same primitive from here, the same blocked push or walk from anywhere,
+    /// and any push of a box that proved immovable. A push that failed from here no longer bars the box's
+    /// other pushes from here.
+    Failed,
+}
+
+/// [`is_banned`] under `bans`.
+fn is_banned_by(p: &Primitive, failed: &[FailedFact], bans: Bans) -> bool {
     let anywhere = |f: &FailedFact| match (&f.primitive, p) {
         (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
             (a == b && f.why == FailureReason::Immovable)
@@ -735,18 +792,22 @@ fn is_banned(p: &Primitive, failed: &[FailedFact]) -> bool {
     failed.iter().any(anywhere)
         || failed.iter().filter(|f| f.here).any(|f| {
             f.primitive.key() == p.key()
-                || match (&f.primitive, p) {
-                    (Primitive::PushTo { object: a, .. }, Primitive::PushTo { object: b, .. }) => {
-                        a == b
-                            && matches!(
-                                f.why,
-                                FailureReason::Immovable
-                                    | FailureReason::Blocked
-                                    | FailureReason::Unreachable
-                            )
+                || bans == Bans::All
+                    && match (&f.primitive, p) {
+                        (
+                            Primitive::PushTo { object: a, .. },
+                            Primitive::PushTo { object: b, .. },
+                        ) => {
+                            a == b
+                                && matches!(
+                                    f.why,
+                                    FailureReason::Immovable
+                                        | FailureReason::Blocked
+                                        | FailureReason::Unreachable
+                                )
+                        }
+                        _ => false,
                     }
-                    _ => false,
-                }
         })
 }
 
@@ -809,8 +870,7 @@ const LOOK_RATE_BAND: f64 = 0.8;
 /// many unseen cells their end pose covers per second; when no plan would reveal [`LOOK_MIN_CELLS`] cells
 /// (or nothing is unseen) the order of [`explore_around`] stands. The walks towards the middle of the area
 /// (the goal not seen yet) and a push that clears the way to the goal come first, and alone, as long as
-/// one of them reveals anything. With whether what it offers reveals anything (`false`: nothing is left
-/// to see from anywhere the robot can walk to, or nothing unseen is known).
+/// one of them reveals anything.
 fn explore(
     belief: &SceneModel,
     goal: &ObjectId,
@@ -819,18 +879,18 @@ fn explore(
     unseen: &[Vec2],
     allowed: &dyn Fn(&Plan) -> bool,
     rule: CellRule,
-) -> (Vec<Plan>, bool) {
+) -> Vec<Plan> {
     let closer: Vec<Plan> = look_closer(belief, goal, uncertain, hopeful)
         .into_iter()
         .filter(allowed)
         .collect();
     if hopeful && !closer.is_empty() {
-        return (closer, true);
+        return closer;
     }
     let (around, cleared) = explore_around(belief, goal, allowed);
     let around: Vec<Plan> = around.into_iter().filter(allowed).chain(closer).collect();
     if unseen.is_empty() || belief.robot.standing_on.is_some() {
-        return (around, false);
+        return around;
     }
     let unseen = &weighted(belief, goal, unseen);
     let mut rated: Vec<(usize, Plan)> = around
@@ -859,7 +919,7 @@ fn explore(
             .filter(|(gain, p)| *gain >= LOOK_MIN_CELLS && first(p))
             .map(|(_, p)| p)
             .collect();
-        return (first, true);
+        return first;
     }
     rated.extend(
         look_walks(belief, unseen, rule)
@@ -880,7 +940,7 @@ fn explore(
         }));
     }
     if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
-        return (rated.into_iter().map(|(_, p)| p).collect(), false);
+        return rated.into_iter().map(|(_, p)| p).collect();
     }
     // Again only what reveals something (see above), and of that only what reveals nearly as much per
     // second as the best: the tree takes the quickest plan it is offered, so a quick walk that shows a
@@ -902,7 +962,7 @@ fn explore(
             out.push(p);
         }
     }
-    (out, true)
+    out
 }
 
 /// The belief after `plan`, if every step of it runs on the belief.
@@ -1352,6 +1412,13 @@ mod tests {
         assert!(is_banned(&walk, &stood));
         let walked_here = [failed(walk.clone(), FailureReason::Blocked, true)];
         assert!(is_banned(&walk, &walked_here));
+        // A push blocked from here bars the box's other pushes from here, unless only what failed is barred
+        // (the proposer's last resort); the push itself stays barred either way.
+        let blocked_here = [failed(push.clone(), FailureReason::Blocked, true)];
+        assert!(is_banned(&other_push, &blocked_here));
+        assert!(!is_banned_by(&other_push, &blocked_here, Bans::Failed));
+        assert!(is_banned_by(&push, &blocked_here, Bans::Failed));
+        assert!(is_banned_by(&other_push, &immovable, Bans::Failed));
     }
 
     /// Issue 11, class 6 (physics): the body stopped 0.2 m off the centre of the box it climbed, a box a
