@@ -306,14 +306,92 @@ fn chains(
         prefix,
         out,
         dead: vec![0usize; h.model.objects.len()],
+        near: None,
     };
     walk.from(here, level, on, max);
+}
+
+/// Which objects a climb can reach at all, in one model's objects (see [`ChainWalk::from`]): `first`, the
+/// climbable objects whose rise from `level` and whose top pass the climb rule wherever the robot stands;
+/// `near[k]`, the climbable objects within the robot's reach of the middle of object `k`'s top. With one
+/// box moved ([`Hypothesis`]), what concerns that box is not taken from here.
+struct ClimbReach {
+    first: Vec<usize>,
+    near: Vec<Vec<usize>>,
+}
+
+impl ClimbReach {
+    fn new(m: &SceneModel, level: f64) -> Self {
+        let spec = &m.robot_spec;
+        let climbable: Vec<usize> = (0..m.objects.len())
+            .filter(|&k| m.objects[k].is_climbable())
+            .collect();
+        let first = climbable
+            .iter()
+            .copied()
+            .filter(|&k| {
+                let o = &m.objects[k];
+                climb_rule(
+                    spec,
+                    o.kind,
+                    &o.footprint,
+                    o.top_m(),
+                    o.footprint.center(),
+                    level,
+                    false,
+                )
+                .is_none()
+            })
+            .collect();
+        let near = m
+            .objects
+            .iter()
+            .map(|o| {
+                let c = o.footprint.center();
+                climbable
+                    .iter()
+                    .copied()
+                    .filter(|&j| m.objects[j].footprint.distance_to_point(c) <= spec.reach_m)
+                    .collect()
+            })
+            .collect();
+        Self { first, near }
+    }
+}
+
+/// Whether [`chain_exists`] from the ground at any of `ends` (on the level `reach` was made for), looking
+/// only at the objects `reach` leaves (and the moved box), and with one memory of the dead ends for all of
+/// them (what follows a climb onto an object does not depend on where the robot stood before it): the
+/// same answer, without a scan of every object per climb nor the same dead ends searched again per end.
+fn chain_exists_from_any(
+    h: &Hypothesis<'_>,
+    reach: &ClimbReach,
+    goal: usize,
+    ends: &[Vec2],
+    level: f64,
+    max: usize,
+) -> bool {
+    let mut out = Vec::new();
+    let mut walk = ChainWalk {
+        h,
+        goal,
+        limit: 1,
+        prefix: &mut Vec::new(),
+        out: &mut out,
+        dead: vec![0usize; h.model.objects.len()],
+        near: Some(reach),
+    };
+    ends.iter().any(|e| {
+        walk.from(*e, level, None, max);
+        !walk.out.is_empty()
+    })
 }
 
 /// The depth-first walk of [`chains`], with `dead[k] = m + 1` once standing on object `k` with `m` climbs
 /// left is known to lead to no chain (what follows a climb onto `k` depends on `k` alone, not on the way
 /// there): such a state is not searched again, which keeps a field of many low boxes from making the search
-/// exponential. Exact: a skipped state has no chain to contribute.
+/// exponential. Exact: a skipped state has no chain to contribute. With `near`, only the objects it
+/// leaves are tried (the others would fail the climb rule), in another order: for a yes-or-no answer.
 struct ChainWalk<'h, 'm, 'o> {
     h: &'h Hypothesis<'m>,
     goal: usize,
@@ -321,6 +399,7 @@ struct ChainWalk<'h, 'm, 'o> {
     prefix: &'o mut Vec<usize>,
     out: &'o mut Vec<Vec<usize>>,
     dead: Vec<usize>,
+    near: Option<&'h ClimbReach>,
 }
 
 impl ChainWalk<'_, '_, '_> {
@@ -334,25 +413,73 @@ impl ChainWalk<'_, '_, '_> {
         }
         let h = self.h;
         let spec = &h.model.robot_spec;
-        for (k, o) in h.model.objects.iter().enumerate() {
-            if !o.is_climbable() || self.out.len() >= self.limit {
-                continue;
-            }
-            if self.dead.get(k).is_some_and(|&d| d >= max) {
-                continue; // max - 1 climbs left from k: known to lead nowhere
-            }
-            let Some(fp) = h.footprint(k) else { continue };
-            let top = o.top_m();
-            if climb_rule(spec, o.kind, &fp, top, here, level, on == Some(k)).is_none() {
-                let before = self.out.len();
-                self.prefix.push(k);
-                self.from(fp.center(), top, Some(k), max - 1);
-                self.prefix.pop();
-                if self.out.len() == before
-                    && let Some(d) = self.dead.get_mut(k)
-                {
-                    *d = (*d).max(max);
+        // Each climb rises at most the climb limit: a goal higher than `max` of them is out of reach.
+        if h.model
+            .objects
+            .get(self.goal)
+            .is_some_and(|g| g.top_m() - level > max as f64 * (spec.max_climb_m + 1e-9) + 1e-9)
+        {
+            return;
+        }
+        let moved = h.moved.map(|(k, _)| k);
+        let near = self.near;
+        let listed: Option<&[usize]> = match (near, on) {
+            (Some(r), None) => Some(&r.first),
+            (Some(r), Some(k)) if Some(k) != moved => r.near.get(k).map(Vec::as_slice),
+            _ => None,
+        };
+        match listed {
+            Some(list) => {
+                for &k in list {
+                    self.try_climb(k, here, level, on, max);
                 }
+                if let Some(b) = moved
+                    && !list.contains(&b)
+                {
+                    self.try_climb(b, here, level, on, max);
+                }
+            }
+            None => {
+                for k in 0..h.model.objects.len() {
+                    self.try_climb(k, here, level, on, max);
+                }
+            }
+        }
+    }
+
+    /// One climb of [`Self::from`]: onto object `k`, if the climb rule allows it, and on from there.
+    fn try_climb(&mut self, k: usize, here: Vec2, level: f64, on: Option<usize>, max: usize) {
+        let h = self.h;
+        let Some(o) = h.model.objects.get(k) else {
+            return;
+        };
+        if !o.is_climbable() || self.out.len() >= self.limit {
+            return;
+        }
+        if self.dead.get(k).is_some_and(|&d| d >= max) {
+            return; // max - 1 climbs left from k: known to lead nowhere
+        }
+        let Some(fp) = h.footprint(k) else { return };
+        let top = o.top_m();
+        if climb_rule(
+            &h.model.robot_spec,
+            o.kind,
+            &fp,
+            top,
+            here,
+            level,
+            on == Some(k),
+        )
+        .is_none()
+        {
+            let before = self.out.len();
+            self.prefix.push(k);
+            self.from(fp.center(), top, Some(k), max - 1);
+            self.prefix.pop();
+            if self.out.len() == before
+                && let Some(d) = self.dead.get_mut(k)
+            {
+                *d = (*d).max(max);
             }
         }
     }
@@ -491,6 +618,9 @@ fn push_children(
     let mut cands = Vec::new();
     push_candidates(m, &mut cands);
     let level = m.robot.position_m.z;
+    // Which objects a chain from where a push leaves the robot can climb, found once for every push.
+    let reach = climbs_only.map(|_| ClimbReach::new(m, level));
+    let spec = &m.robot_spec;
     let mut out = Vec::new();
     for p in cands {
         if let (Some(r), Primitive::PushTo { object, target }) = (climbs_only, &p) {
@@ -507,15 +637,28 @@ fn push_children(
             let Some(size) = m.objects.get(bi).map(|o| o.footprint.size()) else {
                 continue;
             };
+            let moved = Rect::from_center(to, size.x, size.y);
             let h = Hypothesis {
                 model: m,
-                moved: Some((bi, Rect::from_center(to, size.x, size.y))),
+                moved: Some((bi, moved)),
             };
-            let ends = m.push_end_candidates(bi, to);
-            if !ends
-                .iter()
-                .any(|e| chain_exists(&h, goal, *e, level, None, r))
-            {
+            let Some(reach) = reach.as_ref() else {
+                continue;
+            };
+            // A chain from the ground starts with a climb onto an object within reach of where the push
+            // leaves the robot: most push ends have none.
+            let first_within_reach = |e: Vec2| {
+                reach.first.iter().chain(std::iter::once(&bi)).any(|&k| {
+                    h.footprint(k)
+                        .is_some_and(|fp| fp.distance_to_point(e) <= spec.reach_m)
+                })
+            };
+            let ends: Vec<Vec2> = m
+                .push_end_candidates(bi, to)
+                .into_iter()
+                .filter(|e| first_within_reach(*e))
+                .collect();
+            if !chain_exists_from_any(&h, reach, goal, &ends, level, r) {
                 continue;
             }
         }

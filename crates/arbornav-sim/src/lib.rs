@@ -52,7 +52,7 @@ mod world;
 pub use env::{ControlOutcome, Controller, SimEnv, SimState};
 pub use error::{Problem, ScenarioError};
 pub use locomotion::{Locomotion, LocomotionLimits, StepReport, VelocityCommand};
-pub use perception::{Perception, Sighting};
+pub use perception::{GLIMPSE_SPACING_M, Perception, Sighting};
 pub use perfect::{PerfectController, PerfectEnv};
 pub use reference::{
     REFERENCE_MAX_EVALUATIONS, REFERENCE_TIME_LIMIT, Reference, reference_budget, reference_plan,

@@ -20,6 +20,8 @@ use std::collections::{BTreeMap, BTreeSet};
 
 /// Estimated extents never go below this, metres.
 const MIN_ESTIMATED_EXTENT_M: f64 = 0.01;
+/// A walking robot sees from a pose this far apart along its way, metres ([`Perception::glimpse_along`]).
+pub const GLIMPSE_SPACING_M: f64 = 0.5;
 /// Sample points are pulled this far into the object, so that a ray aimed at one surely enters it, metres.
 const SAMPLE_INSET_M: f64 = 0.02;
 
@@ -38,6 +40,9 @@ struct Memory {
     object: PerceivedObject,
     /// The ground-truth pose version the estimate was made at (stale after a push).
     pose_version: u32,
+    /// Where the object truly stood when the estimate was made (or last moved on by
+    /// [`Perception::note_pushed`]): what a push the robot made has moved it since.
+    seen_at: Vec2,
 }
 
 /// The robot's perception and memory of one episode.
@@ -52,8 +57,11 @@ pub struct Perception {
     last_reported: BTreeMap<ObjectId, PerceivedObject>,
     /// Objects whose movability was learned since the last observation.
     learned: BTreeSet<ObjectId>,
-    /// Objects first met by running into them (see [`Perception::encounter`]), to report as new.
+    /// Objects first met by running into them (see [`Perception::encounter`]) or first seen on the way
+    /// (see [`Perception::glimpse`]), to report as new.
     encountered: BTreeSet<ObjectId>,
+    /// The step of the last observation: what is seen during a primitive is seen in the next one's.
+    last_step: u32,
 }
 
 impl Perception {
@@ -67,6 +75,7 @@ impl Perception {
             last_reported: BTreeMap::new(),
             learned: BTreeSet::new(),
             encountered: BTreeSet::new(),
+            last_step: 0,
         }
     }
 
@@ -107,13 +116,26 @@ impl Perception {
 
     /// The objects in view from the robot's current pose, sorted by id.
     pub fn visible(&self, world: &World) -> Vec<Sighting> {
-        let sensor = self.sensor_m(world);
-        let yaw = world.robot().yaw_rad;
+        let r = world.robot();
+        self.visible_from(world, r.position_m, r.yaw_rad, r.standing_on.as_ref())
+    }
+
+    /// The objects in view for a robot at `at_m` facing `yaw_rad` (standing on `standing_on`), sorted by
+    /// id; the robot's own body never hides anything.
+    fn visible_from(
+        &self,
+        world: &World,
+        at_m: Vec3,
+        yaw_rad: f64,
+        standing_on: Option<&ObjectId>,
+    ) -> Vec<Sighting> {
+        let sensor = Vec3::new(at_m.x, at_m.y, at_m.z + self.sensor_height_m);
+        let yaw = yaw_rad;
         let half_fov = self.robot.fov_deg.to_radians() / 2.0;
         let range = self.robot.sensing_range_m;
         let mut out = Vec::new();
         for o in world.objects() {
-            if world.robot().standing_on.as_ref() == Some(&o.id) {
+            if standing_on == Some(&o.id) {
                 // The surface underfoot is known by touch.
                 out.push(Sighting {
                     id: o.id.clone(),
@@ -205,38 +227,13 @@ impl Perception {
 
     /// Perceives from the current pose: updates the memory and returns the observation for `step`.
     pub fn observe(&mut self, world: &World, step: u32, time_s: f64) -> Observation {
+        self.last_step = step;
         let sightings = self.visible(world);
         let visible_ids: BTreeSet<&ObjectId> = sightings.iter().map(|s| &s.id).collect();
         let mut new_objects = Vec::new();
         for s in &sightings {
-            let Some(o) = world.object(&s.id) else {
-                continue;
-            };
-            let fresh = self.perceived(o, s.distance_m, step, true);
-            let sigma = fresh.size_sigma_m;
-            match self.memory.get_mut(&s.id) {
-                None => {
-                    new_objects.push(s.id.clone());
-                    self.memory.insert(
-                        s.id.clone(),
-                        Memory {
-                            object: fresh,
-                            pose_version: o.pose_version,
-                        },
-                    );
-                }
-                Some(m) => {
-                    let better = sigma < m.object.size_sigma_m - 1e-9;
-                    let stale = m.pose_version != o.pose_version;
-                    let movable = m.object.movable;
-                    if better || stale {
-                        m.object = PerceivedObject { movable, ..fresh };
-                        m.pose_version = o.pose_version;
-                    } else {
-                        m.object.visible = true;
-                        m.object.last_seen_step = step;
-                    }
-                }
+            if self.remember(world, s, step) {
+                new_objects.push(s.id.clone());
             }
         }
         for (id, m) in self.memory.iter_mut() {
@@ -289,6 +286,97 @@ impl Perception {
         }
     }
 
+    /// Updates the memory with one sighting made in observation `step` (a closer look replaces the
+    /// estimate, and so does any look after the object was moved); whether the object was new.
+    fn remember(&mut self, world: &World, s: &Sighting, step: u32) -> bool {
+        let Some(o) = world.object(&s.id) else {
+            return false;
+        };
+        let fresh = self.perceived(o, s.distance_m, step, true);
+        let sigma = fresh.size_sigma_m;
+        match self.memory.get_mut(&s.id) {
+            None => {
+                self.memory.insert(
+                    s.id.clone(),
+                    Memory {
+                        object: fresh,
+                        pose_version: o.pose_version,
+                        seen_at: o.position_m,
+                    },
+                );
+                true
+            }
+            Some(m) => {
+                let better = sigma < m.object.size_sigma_m - 1e-9;
+                let stale = m.pose_version != o.pose_version;
+                let movable = m.object.movable;
+                if better || stale {
+                    m.object = PerceivedObject { movable, ..fresh };
+                    m.pose_version = o.pose_version;
+                    m.seen_at = o.position_m;
+                } else {
+                    m.object.visible = true;
+                    m.object.last_seen_step = step;
+                }
+                false
+            }
+        }
+    }
+
+    /// Sees from a pose the robot passed through during a primitive (a camera does not close while the
+    /// robot walks): at `at_m` (the body's position) facing `yaw_rad`, on the ground or on `standing_on`.
+    /// What it sees goes into the memory as in [`Perception::observe`], with the noise of the next
+    /// observation's step; an object seen for the first time is reported as new there. Returns the objects
+    /// seen for the first time, sorted by id. Nothing, when the scenario's perception does not see on the
+    /// way (`PerceptionConfig::sees_on_the_way`).
+    pub fn glimpse(
+        &mut self,
+        world: &World,
+        at_m: Vec3,
+        yaw_rad: f64,
+        standing_on: Option<&ObjectId>,
+    ) -> Vec<ObjectId> {
+        let step = self.last_step.saturating_add(1);
+        let mut new = Vec::new();
+        if !self.config.sees_on_the_way {
+            return new;
+        }
+        for s in self.visible_from(world, at_m, yaw_rad, standing_on) {
+            if self.remember(world, &s, step) {
+                self.encountered.insert(s.id.clone());
+                new.push(s.id);
+            }
+        }
+        new
+    }
+
+    /// [`Perception::glimpse`] every [`GLIMPSE_SPACING_M`] along a ground path the robot walked (at height
+    /// `z_m`, facing along the path), past its first point and short of its last (the robot observes
+    /// there anyway). Returns the objects seen for the first time, sorted by id.
+    pub fn glimpse_along(&mut self, world: &World, path: &[Vec2], z_m: f64) -> Vec<ObjectId> {
+        let mut new = Vec::new();
+        let mut next_m = GLIMPSE_SPACING_M;
+        let mut along_m = 0.0;
+        let total_m: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+        for w in path.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let len = a.distance(b);
+            let Some(u) = (b - a).normalized() else {
+                continue;
+            };
+            let yaw = u.y.atan2(u.x);
+            while next_m <= along_m + len && next_m < total_m - 1e-6 {
+                let p = a + u * (next_m - along_m);
+                new.extend(self.glimpse(world, Vec3::new(p.x, p.y, z_m), yaw, None));
+                next_m += GLIMPSE_SPACING_M;
+            }
+            along_m += len;
+        }
+        new.sort();
+        new.dedup();
+        new
+    }
+
     /// Remembers an object the robot ran into while trying a skill (the unseen obstacle that blocked a walk
     /// or a push): a robot sees what stops it, even where its view from the start pose was occluded. The
     /// estimate is made from the robot's current distance, with the usual seeded error; the object is
@@ -307,6 +395,7 @@ impl Perception {
             Memory {
                 object,
                 pose_version: o.pose_version,
+                seen_at: o.position_m,
             },
         );
         self.encountered.insert(id.clone());
@@ -322,19 +411,21 @@ impl Perception {
         }
     }
 
-    /// Records that the robot itself moved a box by `displacement_m`: the remembered position follows, and
-    /// the change is not reported as a revision (the robot expected it).
-    pub fn note_pushed(&mut self, id: &ObjectId, displacement_m: Vec2, world: &World) {
-        if let Some(m) = self.memory.get_mut(id) {
-            m.object.position_m.x += displacement_m.x;
-            m.object.position_m.y += displacement_m.y;
-            if let Some(o) = world.object(id) {
-                m.pose_version = o.pose_version;
-            }
-            if let Some(r) = self.last_reported.get_mut(id) {
-                r.position_m.x += displacement_m.x;
-                r.position_m.y += displacement_m.y;
-            }
+    /// Records that the robot itself moved a box (it knows where it pushed it): the remembered position
+    /// moves by as much as the box has moved since the estimate was made, and the change is not reported
+    /// as a revision (the robot expected it). Measured from the estimate, not from where the push began:
+    /// the robot may have seen the box again on its way between the legs of an L-shaped push.
+    pub fn note_pushed(&mut self, id: &ObjectId, world: &World) {
+        let (Some(m), Some(o)) = (self.memory.get_mut(id), world.object(id)) else {
+            return;
+        };
+        let moved = o.position_m - m.seen_at;
+        m.object.position_m.x += moved.x;
+        m.object.position_m.y += moved.y;
+        m.pose_version = o.pose_version;
+        m.seen_at = o.position_m;
+        if let Some(r) = self.last_reported.get_mut(id) {
+            r.position_m = m.object.position_m;
         }
     }
 }

@@ -49,28 +49,36 @@ impl Controller for PerfectController {
                 };
                 let mut duration_s = infeasible.duration_s;
                 let mut detail = infeasible.detail;
-                if let Some((robot, walked_m)) = walk_until_met(state, &model, primitive) {
+                if let Some((robot, walked_m, walked)) = walk_until_met(state, &model, primitive) {
                     let speed = state.task.robot.walk_speed_m_s.max(1e-3);
                     duration_s += walked_m / speed;
                     detail = format!(
                         "walked {walked_m:.2} m to ({:.2}, {:.2}) and stopped: {detail}",
                         robot.position_m.x, robot.position_m.y
                     );
+                    let z = robot.position_m.z;
                     state.world.set_robot(robot);
+                    state.perception.glimpse_along(&state.world, &walked, z);
                 }
                 state.time_s += duration_s;
                 ControlOutcome::failed(infeasible.reason, detail, duration_s).met(met)
             }
             Ok(effect) => {
                 if let Some((id, to)) = &effect.moved {
-                    let from = state.world.object(id).map(|o| o.position_m);
                     state.world.move_object(id, *to);
-                    if let Some(from) = from {
-                        state.perception.note_pushed(id, *to - from, &state.world);
-                    }
+                    state.perception.note_pushed(id, &state.world);
                     state.perception.learn_movability(id, Movability::Movable);
                 }
+                let on_ground = state.world.robot().standing_on.is_none();
                 state.world.set_robot(effect.robot.clone());
+                if on_ground && effect.robot.standing_on.is_none() {
+                    // What the robot saw on its way (a climb's path is a step, not a way).
+                    state.perception.glimpse_along(
+                        &state.world,
+                        &effect.robot_path,
+                        effect.robot.position_m.z,
+                    );
+                }
                 state.time_s += effect.duration_s;
                 ControlOutcome::succeeded(effect.detail, effect.duration_s)
             }
@@ -110,11 +118,12 @@ const WALK_PROBE_M: f64 = 0.05;
 /// a body in physics does; the robot there and the metres walked. `None` when what the robot knows
 /// already refuses the walk, on a top, or when the walk meets them before it has gone [`WALK_PROBE_M`].
 /// Without this a look walk that ended in an unseen box was lost whole: the robot stayed where it was.
+/// Also the way walked, from the start to the point it stopped at.
 fn walk_until_met(
     state: &SimState,
     truth: &SceneModel,
     primitive: &Primitive,
-) -> Option<(arbornav_core::RobotState, f64)> {
+) -> Option<(arbornav_core::RobotState, f64, Vec<arbornav_core::Vec2>)> {
     if !matches!(primitive, Primitive::WalkTo { .. }) || truth.robot.standing_on.is_some() {
         return None;
     }
@@ -128,9 +137,9 @@ fn walk_until_met(
         .collect();
     let free = |p: arbornav_core::Vec2| !unseen.iter().any(|f| f.distance_to_point(p) <= 0.0);
     // The last free probe before the first one that is not, and how far along the path it lies.
-    let mut last: Option<(arbornav_core::Vec2, arbornav_core::Vec2, f64)> = None;
+    let mut last: Option<(arbornav_core::Vec2, arbornav_core::Vec2, f64, usize)> = None;
     let mut along = 0.0;
-    'path: for w in believed.robot_path.windows(2) {
+    'path: for (i, w) in believed.robot_path.windows(2).enumerate() {
         let (a, b) = (w[0], w[1]);
         let len = a.distance(b);
         let steps = (len / WALK_PROBE_M).ceil().max(1.0) as usize;
@@ -140,11 +149,11 @@ fn walk_until_met(
             if !free(p) {
                 break 'path;
             }
-            last = Some((p, b - a, along + len * t));
+            last = Some((p, b - a, along + len * t, i));
         }
         along += len;
     }
-    let (at, dir, walked_m) = last?;
+    let (at, dir, walked_m, i) = last?;
     if walked_m < WALK_PROBE_M {
         return None;
     }
@@ -153,7 +162,9 @@ fn walk_until_met(
     if let Some(u) = dir.normalized() {
         robot.yaw_rad = u.y.atan2(u.x);
     }
-    Some((robot, walked_m))
+    let mut walked = believed.robot_path[..=i].to_vec();
+    walked.push(at);
+    Some((robot, walked_m, walked))
 }
 
 /// The ground truth with only the objects the robot knows (and `also`): the world as the robot's

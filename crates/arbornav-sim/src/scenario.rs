@@ -64,6 +64,10 @@ pub struct PerceptionConfig {
     pub position_revision_threshold_m: f64,
     /// Walls are perceived with their exact geometry (a map would give them).
     pub exact_walls: bool,
+    /// The robot also sees from the poses it passes during a primitive on the ground, every
+    /// [`crate::GLIMPSE_SPACING_M`] (see [`crate::Perception::glimpse`]); off, it sees only where a
+    /// primitive ends.
+    pub sees_on_the_way: bool,
 }
 
 impl Default for PerceptionConfig {
@@ -76,6 +80,7 @@ impl Default for PerceptionConfig {
             revision_threshold_m: 0.03,
             position_revision_threshold_m: 0.15,
             exact_walls: true,
+            sees_on_the_way: true,
         }
     }
 }

@@ -74,5 +74,7 @@ fn s1_episode_seed_7_is_unchanged() {
 }
 
 const GOLDEN_WORLD: &str = "ed0823838f99b6dc76ee2309f864eabfb03975800e9a48dec47411fbd47ae52d";
+// 2026-12-25: the robot sees on its way (docs/perception.md, "Seeing on the way"): the looks along the
+// L-shaped push of red_box change the estimates the observations after it hold.
 const GOLDEN_OBSERVATIONS: &str =
-    "6c7efee45b160aabbe321824d3688fcabb775c016c672d3835ade93bced38e75";
+    "3afa7cb01a5354391acdf60a38c47f00a04a33e027f02543a092960123d70de4";

@@ -274,3 +274,85 @@ fn same_seed_gives_the_same_observations_and_another_seed_does_not() {
     let mut env = PerfectEnv::new(&s, 9);
     assert_eq!(env.observe().objects, env.observe().objects);
 }
+
+/// The robot sees as it walks ([`Perception::glimpse_along`]): a box out of range both where a walk
+/// starts and where it ends, but passed within range half way, is in memory after the walk and reported
+/// new, not visible, with the estimate of the distance it was seen from. Before, a walk showed only what
+/// was in view at its end, and an exploring walk past a box taught nothing.
+#[test]
+fn what_the_robot_passes_on_a_walk_is_seen() {
+    let text = r#"
+name = "pass"
+instruction = "Climb onto the platform."
+[bounds]
+min = [0.0, 0.0]
+max = [12.0, 7.0]
+[goal]
+object = "platform"
+[robot]
+start = { x = 1.0, y = 3.0, yaw_deg = 0.0 }
+sensing_range_m = 3.0
+fov_deg = 360.0
+[[objects]]
+id = "side_box"
+kind = "box"
+colour = "blue"
+size_m = [0.4, 0.4, 0.21]
+position_m = [4.0, 5.2]
+[[objects]]
+id = "platform"
+kind = "platform"
+colour = "white"
+size_m = [1.0, 1.0, 0.40]
+position_m = [11.0, 1.0]
+"#;
+    let s = Scenario::from_toml_str(text, "pass.toml").unwrap();
+    let mut env = PerfectEnv::new(&s, 3);
+    assert!(env.observe().objects.is_empty());
+    let out = env.execute(&Primitive::walk_to(Target::point(7.0, 1.5)));
+    assert!(out.is_success(), "{out:?}");
+    assert!(
+        env.perception().visible(env.world()).is_empty(),
+        "nothing is in range at the end"
+    );
+    let obs = env.observe();
+    assert_eq!(obs.new_objects, vec![id("side_box")]);
+    let seen = obs.objects.iter().find(|o| o.id == id("side_box")).unwrap();
+    assert!(!seen.visible);
+    assert!(seen.size_sigma_m < p_sigma(&s, 3.0), "{seen:?}");
+    // The next observation reports it no more.
+    assert!(env.observe().new_objects.is_empty());
+}
+
+/// The remembered position of a pushed box follows it once, however often the robot saw it on the way:
+/// seen again between the two legs of an L-shaped push (as the robot walks round it to the second side),
+/// then noted as pushed, it is remembered where it ends. Before, the whole push's displacement was added
+/// to the estimate made half way, so the box was believed a leg farther on (S1 in physics: red_box
+/// believed 2.2 m past the platform it had been pushed beside).
+#[test]
+fn a_box_seen_between_the_legs_of_a_push_is_remembered_where_it_ends() {
+    let s = open_room("fov_deg = 360.0");
+    let mut world = World::new(&s);
+    let mut p = Perception::new(&s, 1);
+    p.observe(&world, 0, 0.0);
+    let b = id("blue_box");
+    world.move_object(&b, arbornav_core::Vec2::new(6.0, 4.0));
+    p.glimpse(
+        &world,
+        Vec3::new(6.0, 2.5, 0.0),
+        std::f64::consts::FRAC_PI_2,
+        None,
+    );
+    let half_way = p.remembered(&b).unwrap().position_m.xy();
+    assert!(
+        half_way.distance(arbornav_core::Vec2::new(6.0, 4.0)) < 0.1,
+        "seen again half way: {half_way:?}"
+    );
+    world.move_object(&b, arbornav_core::Vec2::new(7.5, 4.0));
+    p.note_pushed(&b, &world);
+    let at = p.remembered(&b).unwrap().position_m.xy();
+    assert!(
+        at.distance(arbornav_core::Vec2::new(7.5, 4.0)) < 0.1,
+        "{at:?}"
+    );
+}

@@ -171,6 +171,10 @@ object = "platform"
 [robot]
 start = { x = 1.0, y = 3.0, yaw_deg = 0.0 }
 sensing_range_m = 10.0
+[perception]
+# What is tested is the outcome's wording for what the robot has not seen: not seeing on the way keeps
+# the box unseen until the walk meets it.
+sees_on_the_way = false
 [[objects]]
 id = "screen"
 kind = "wall"
@@ -258,6 +262,9 @@ object = "platform"
 [robot]
 start = { x = 1.0, y = 3.0, yaw_deg = 0.0 }
 sensing_range_m = 10.0
+[perception]
+# Meeting an unseen box, alone: seeing on the way would show it before the walk meets it.
+sees_on_the_way = false
 [[objects]]
 id = "screen"
 kind = "wall"

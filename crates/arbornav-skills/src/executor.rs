@@ -25,7 +25,9 @@ use arbornav_core::{
     point_in_polygon,
 };
 use arbornav_rules::{ModelObject, SceneModel};
-use arbornav_sim::{ControlOutcome, Controller, Locomotion, SimEnv, SimState, VelocityCommand};
+use arbornav_sim::{
+    ControlOutcome, Controller, GLIMPSE_SPACING_M, Locomotion, SimEnv, SimState, VelocityCommand,
+};
 use std::sync::Arc;
 
 // A push (approach, legs, reroutes, jams) and a climb (alignment, step up) are long enough to read apart;
@@ -391,9 +393,13 @@ impl Attempt<'_> {
         self.follow_minding(path, yaw_rad, what, false)
     }
 
-    /// [`Self::follow`]; with `no_shoving`, the walk stops as soon as the body has pushed a box
-    /// [`WALK_SHOVE_M`] from where it stood when the walk began (a walk is not a push: the body would shove a
-    /// box it had not seen, or one whose estimate was off, out of the place a plan counts on).
+    /// [`Self::follow`]; with `no_shoving` (a walk on the ground), the walk stops as soon as the body has
+    /// pushed a box [`WALK_SHOVE_M`] from where it stood when the walk began (a walk is not a push: the body
+    /// would shove a box it had not seen, or one whose estimate was off, out of the place a plan counts
+    /// on), and a walk that sees on its way an object that closes the path it follows plans the rest of the
+    /// way again on what it now knows (when the map leaves a way).
+    ///
+    /// On the ground, the robot sees as it goes: every [`GLIMPSE_SPACING_M`] ([`arbornav_sim::Perception::glimpse`]).
     fn follow_minding(
         &mut self,
         path: &[Vec2],
@@ -404,6 +410,8 @@ impl Attempt<'_> {
         let Some(&end) = path.last() else {
             return Ok(());
         };
+        let mut path = path.to_vec();
+        let mut glimpsed_at = self.s.world.robot().position_m.xy();
         // The boxes a shove stops the walk for, where they stand now; those the body already touches may be
         // nudged as it leaves them.
         let start = self.s.world.robot().position_m.xy();
@@ -436,8 +444,29 @@ impl Attempt<'_> {
             }
             self.check_safety(level_z)?;
             let here = self.s.world.robot().position_m.xy();
+            if here.distance(glimpsed_at) >= GLIMPSE_SPACING_M
+                && self.s.world.robot().standing_on.is_none()
+            {
+                glimpsed_at = here;
+                let r = self.s.world.robot().clone();
+                let seen = self
+                    .s
+                    .perception
+                    .glimpse(&self.s.world, r.position_m, r.yaw_rad, None);
+                // With no way left on the map (which keeps the planner's clearance), the body goes on
+                // the way it follows: it may still pass, or it meets what stops it.
+                if no_shoving
+                    && self.closes(&seen, here, &path[seg.min(path.len() - 1)..])
+                    && let Some(again) = self.map().walk_path(here, end)
+                {
+                    path = again;
+                    seg = 0;
+                    best = f64::INFINITY;
+                    best_at = self.s.time_s;
+                }
+            }
             let (carrot, carrot_yaw, remaining) =
-                carrot_on(path, &mut seg, here, self.c.config.carrot_m);
+                carrot_on(&path, &mut seg, here, self.c.config.carrot_m);
             let goal = if carrot.distance(end) < 1e-6 {
                 final_goal.clone()
             } else {
@@ -492,6 +521,22 @@ impl Attempt<'_> {
                 ));
             }
         }
+    }
+
+    /// Whether one of the objects `seen` comes within the robot's clearance of the way left: from `here`
+    /// along `rest` (the path from the segment the robot is on).
+    fn closes(&self, seen: &[ObjectId], here: Vec2, rest: &[Vec2]) -> bool {
+        let r = self.s.task.robot.clearance_radius_m();
+        let way: Vec<Vec2> = std::iter::once(here)
+            .chain(rest.iter().skip(1).copied())
+            .collect();
+        seen.iter()
+            .filter_map(|id| self.s.world.object(id))
+            .any(|o| {
+                let f = o.footprint().inflate(r);
+                way.windows(2)
+                    .any(|w| f.distance_to_segment(w[0], w[1]) <= 0.0)
+            })
     }
 
     /// The first box of `pressed` (what the body pressed against in the last control step) that stands
@@ -725,6 +770,28 @@ mod tests {
         });
         // Settle: one physics step at rest, so that the robot stands on what is below it.
         a.physics_steps(VelocityCommand::default(), 5, None);
+    }
+
+    /// The robot sees as it walks: a screen outside its view at the start, across the straight way to the
+    /// target, comes into view once it has turned and set off, and the walk goes round it. Before, the body
+    /// followed the way planned at the start into the screen and got stuck there (a `walk_to` of suite scene
+    /// `l4-s2026-004` got stuck 1.1 m short of a point behind an unseen screen, twice in one episode).
+    #[test]
+    fn a_walk_goes_round_what_it_sees_on_its_way() {
+        let text = "name = \"t\"\ninstruction = \"test\"\n[bounds]\nmin = [0.0, 0.0]\nmax = [8.0, 7.0]\n\
+             [goal]\nobject = \"platform\"\n[robot]\nstart = { x = 1.0, y = 1.0, yaw_deg = 0.0 }\n\
+             fov_deg = 60.0\n[[objects]]\nid = \"platform\"\nkind = \"platform\"\ncolour = \"white\"\n\
+             size_m = [1.0, 1.0, 0.4]\nposition_m = [7.3, 6.3]\n[[objects]]\nid = \"screen\"\n\
+             kind = \"wall\"\ncolour = \"grey\"\nsize_m = [2.0, 0.2, 1.0]\nposition_m = [2.5, 3.5]\n";
+        let mut env = physics(&Scenario::from_toml_str(text, "test").expect("scenario"));
+        let screen = ObjectId::new("screen");
+        assert!(!env.observe().objects.iter().any(|o| o.id == screen));
+        let out = env.execute(&Primitive::walk_to(arbornav_core::Target::point(3.0, 5.0)));
+        assert!(out.is_success(), "{out:?}");
+        let p = env.world().robot().position_m.xy();
+        assert!(p.distance(Vec2::new(3.0, 5.0)) < 0.3, "{p:?}");
+        let seen = env.observe();
+        assert!(seen.new_objects.contains(&screen), "{seen:?}");
     }
 
     /// A walk that ended 2 cm past the edge of the area (nothing physical marks it) left every later

@@ -151,11 +151,9 @@ fn a_walk_that_runs_into_a_box_stops_instead_of_shoving_it() {
     let start = env.world().object(&brown).expect("box").position_m;
     let out = env.execute(&Primitive::walk_to(Target::point(4.5, 2.5)));
     assert_eq!(out.failure, Some(FailureReason::Blocked), "{out:?}");
-    assert!(
-        out.detail.contains("ran into an unseen obstacle") && !out.detail.contains("brown_box"),
-        "{}",
-        out.detail
-    );
+    // The robot sees the box on its way (docs/perception.md, "Seeing on the way"), so the outcome names it;
+    // the box stands on the walk's target, so no way round it is left and the body goes on into it.
+    assert!(out.detail.contains("ran into brown_box"), "{}", out.detail);
     let moved = env
         .world()
         .object(&brown)
@@ -163,7 +161,7 @@ fn a_walk_that_runs_into_a_box_stops_instead_of_shoving_it() {
         .position_m
         .distance(start);
     assert!(moved < 0.2, "the walk shoved the box {moved:.2} m");
-    assert!(env.observe().object(&brown).is_some(), "the box is met");
+    assert!(env.observe().object(&brown).is_some(), "the box is known");
 }
 
 /// A box climbed from the ground is climbed towards what stands beside it, and the climb ends in the middle

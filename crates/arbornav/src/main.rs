@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 mod commands;
 
 use arbornav::backend::{ModelArgs, build_model};
-use arbornav::options::{PlannerArgs, load_scenario, planner_options};
+use arbornav::options::{OnOff, PlannerArgs, load_scenario, planner_options};
 
 /// Interactive navigation for quadrupeds with language-model task planning.
 ///
@@ -148,6 +148,11 @@ struct BenchArgs {
     /// physics (the learned skill policies in policies/, closed-loop in Rapier).
     #[arg(long, default_value = "perfect")]
     executor: ExecutorKind,
+    /// Whether the robot also sees from the poses it passes during a primitive (docs/perception.md,
+    /// "Seeing on the way"); `off` observes only where primitives end, as the simulator did before
+    /// 2026-12-25 (what the committed cassettes were recorded with).
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    sees_on_the_way: OnOff,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -257,7 +262,7 @@ fn load_suite(which: &str) -> Result<LoadedSuite> {
 
 fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
     let suite = args.suite.as_deref().map(load_suite).transpose()?;
-    let scenarios: Vec<Arc<Scenario>> = match &suite {
+    let mut scenarios: Vec<Arc<Scenario>> = match &suite {
         Some(s) => s.scenarios.clone(),
         None => args
             .scenarios
@@ -265,6 +270,11 @@ fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
             .map(|s| load_scenario(s).map(Arc::new))
             .collect::<Result<_>>()?,
     };
+    if args.sees_on_the_way == OnOff::Off {
+        for s in &mut scenarios {
+            Arc::make_mut(s).perception.sees_on_the_way = false;
+        }
+    }
     let methods = args.methods.clone();
     if args.runs == 0 {
         bail!("--runs must be at least 1");

@@ -47,9 +47,7 @@ impl Attempt<'_> {
             ));
         }
         let end = self.box_position(object)?;
-        self.s
-            .perception
-            .note_pushed(object, end - start, &self.s.world);
+        self.s.perception.note_pushed(object, &self.s.world);
         self.s
             .perception
             .learn_movability(object, Movability::Movable);
