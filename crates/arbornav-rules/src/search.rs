@@ -620,7 +620,6 @@ fn push_children(
     let level = m.robot.position_m.z;
     // Which objects a chain from where a push leaves the robot can climb, found once for every push.
     let reach = climbs_only.map(|_| ClimbReach::new(m, level));
-    let spec = &m.robot_spec;
     let mut out = Vec::new();
     for p in cands {
         if let (Some(r), Primitive::PushTo { object, target }) = (climbs_only, &p) {
@@ -637,27 +636,14 @@ fn push_children(
             let Some(size) = m.objects.get(bi).map(|o| o.footprint.size()) else {
                 continue;
             };
-            let moved = Rect::from_center(to, size.x, size.y);
             let h = Hypothesis {
                 model: m,
-                moved: Some((bi, moved)),
+                moved: Some((bi, Rect::from_center(to, size.x, size.y))),
             };
             let Some(reach) = reach.as_ref() else {
                 continue;
             };
-            // A chain from the ground starts with a climb onto an object within reach of where the push
-            // leaves the robot: most push ends have none.
-            let first_within_reach = |e: Vec2| {
-                reach.first.iter().chain(std::iter::once(&bi)).any(|&k| {
-                    h.footprint(k)
-                        .is_some_and(|fp| fp.distance_to_point(e) <= spec.reach_m)
-                })
-            };
-            let ends: Vec<Vec2> = m
-                .push_end_candidates(bi, to)
-                .into_iter()
-                .filter(|e| first_within_reach(*e))
-                .collect();
+            let ends = m.push_end_candidates(bi, to);
             if !chain_exists_from_any(&h, reach, goal, &ends, level, r) {
                 continue;
             }
