@@ -164,6 +164,8 @@ impl Environment for Dock {
             objects,
             new_objects,
             revised_objects: Vec::new(),
+            // This environment sees only where a primitive ends.
+            seen_on_the_way: Vec::new(),
         }
     }
 

@@ -44,7 +44,7 @@ pub use geometry::{
 };
 pub use ids::ObjectId;
 pub use object::{COLOUR_NAMES, Movability, ObjectKind, PerceivedObject, colour_rgb, parse_colour};
-pub use observation::{Observation, RobotState};
+pub use observation::{Observation, RobotState, ViewPose};
 pub use outcome::{FailureReason, SkillOutcome};
 pub use primitive::{Primitive, PrimitiveError, SkillKind, TARGET_GRID_M, Target};
 pub use task::{RobotSpec, TaskSpec};

@@ -14,6 +14,15 @@ pub struct RobotState {
     pub standing_on: Option<ObjectId>,
 }
 
+/// A pose the robot looked from on its way during a primitive (docs/perception.md, "Seeing on the way"):
+/// the body's centre with the height of the surface it stood on, and its heading.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViewPose {
+    pub position_m: Vec3,
+    /// Heading, radians, counter-clockwise from +x.
+    pub yaw_rad: f64,
+}
+
 /// An egocentric observation: the robot's state and every object it has seen so far (its memory), with
 /// what changed since the previous observation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,6 +39,11 @@ pub struct Observation {
     /// Objects whose estimated size, position or movability changed noticeably since the last observation,
     /// sorted (the triggers of the paper's "revaluation").
     pub revised_objects: Vec<ObjectId>,
+    /// The poses the robot looked from on its way since the previous observation, in the order it passed
+    /// them (empty when it does not see on the way): with `robot`, every pose this observation's memory was
+    /// updated from, so that a planner can tell which parts of the area have been seen.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seen_on_the_way: Vec<ViewPose>,
 }
 
 impl Observation {

@@ -565,6 +565,7 @@ impl SceneFacts {
                 .collect(),
             new_objects: Vec::new(),
             revised_objects: Vec::new(),
+            seen_on_the_way: Vec::new(),
         }
     }
 }

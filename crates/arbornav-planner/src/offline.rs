@@ -107,6 +107,20 @@ const HOPEFUL_DEVIATIONS: f64 = 1.0;
 /// suite, perfect controller: 2 cm reached the goal in 3 fewer episodes than 1 cm.
 const CLIMB_TOLERANCE_M: f64 = 0.01;
 
+/// How many standard deviations of its estimate a climb's rise must be within the limit for the climb to
+/// count as sure ([`surest`]): beyond it, plans are not told apart by their margins. Half a deviation: the
+/// rise is then over the limit with a chance of about 30 % or less. With one deviation, S4 (seed 8) took a
+/// plan pushing two boxes of unknown movability over one pushing one box with 0.9 deviations to spare on its
+/// first climb, and one box was immovable (7 primitives instead of 5).
+const SURE_CLIMB_DEVIATIONS: f64 = 0.5;
+
+/// The share of the surest plan's chance that another plan's must reach to be offered too ([`surest`]).
+const SURE_CHANCE_BAND: f64 = 0.9;
+
+/// The smallest standard deviation a rise's estimate is taken to have ([`surest`]), metres: a height
+/// estimated from nearby is within about 0.8 cm.
+const MIN_RISE_SIGMA_M: f64 = 0.008;
+
 /// How far inside a top's edge a walk on it ends, metres ([`OfflineModel::walk_on_top`]).
 const TOP_EDGE_M: f64 = 0.05;
 
@@ -456,6 +470,63 @@ impl OfflineModel {
         used
     }
 
+    /// `found` (plans on `belief`, best first) without those that may strand the robot on a box, when
+    /// there are others: a plan strands it when a climb after its first climbs from a top with a rise over
+    /// the robot's limit, within [`CLIMB_TOLERANCE_M`] only. Trying such a rise from the ground costs a
+    /// primitive at most; from a box the robot climbed for it, a refusal leaves it on that box with no way
+    /// down (`l2-s2026-011`: 0.16 m below 0.43 m, estimated 0.258 m; every run stranded). When every plan
+    /// found is such, the search runs again with the limit itself, and its plans serve if it finds any.
+    fn without_stranding(
+        &self,
+        belief: &SceneModel,
+        goal: &ObjectId,
+        max_steps: u32,
+        found: Vec<Plan>,
+        allowed: &dyn Fn(&Plan) -> bool,
+    ) -> Vec<Plan> {
+        let limit = belief.robot_spec.max_climb_m - CLIMB_TOLERANCE_M;
+        let strands = |plan: &Plan| {
+            let mut m = belief.clone();
+            let mut climbs = 0;
+            for p in &plan.primitives {
+                if let Primitive::ClimbOnto { object } = p {
+                    let over = m
+                        .object(object)
+                        .is_some_and(|o| o.top_m() - m.robot.position_m.z > limit + 1e-9);
+                    if climbs > 0 && m.robot.standing_on.is_some() && over {
+                        return true;
+                    }
+                    climbs += 1;
+                }
+                if m.apply(p).is_err() {
+                    return false;
+                }
+            }
+            false
+        };
+        if !found.iter().any(strands) {
+            return found;
+        }
+        let safe: Vec<Plan> = found.iter().filter(|p| !strands(p)).cloned().collect();
+        if !safe.is_empty() {
+            return safe;
+        }
+        let mut strict = belief.clone();
+        strict.robot_spec.max_climb_m = limit;
+        let again: Vec<Plan> = self
+            .search_with(
+                &strict,
+                goal,
+                &self.limits(max_steps),
+                &SearchBudget::default(),
+            )
+            .0
+            .into_iter()
+            .filter(|p| allowed(p))
+            .collect();
+        if again.is_empty() { found } else { again }
+    }
+
     /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
     fn plans(
         &self,
@@ -485,7 +556,8 @@ impl OfflineModel {
                 self.search_with(b, goal, &self.limits(max_steps), &SearchBudget::default());
             let found: Vec<Plan> = found.into_iter().filter(allowed).collect();
             if !found.is_empty() {
-                return found;
+                let found = self.without_stranding(b, goal, max_steps, found, &allowed);
+                return surest(belief, &scene.objects, found);
             }
             cut_short |= !complete;
         }
@@ -513,7 +585,7 @@ impl OfflineModel {
                     .filter(allowed)
                     .collect();
                 if !found.is_empty() {
-                    return found;
+                    return surest(belief, &scene.objects, found);
                 }
             }
         }
@@ -934,10 +1006,22 @@ fn explore(
         // Nothing reachable shows anything new and the goal has not been seen: the rest of the area is
         // closed off, perhaps by a box in a gap. Clearing it, then walking out, may show what the walks
         // cannot (without this the robot walked to and fro where it had already looked).
-        rated.extend(clearing_plans(belief, allowed).into_iter().map(|p| {
-            let gain = end_state(belief, &p).map_or(0, |m| revealed(&m, unseen, rule));
-            (gain, p)
-        }));
+        // Walking on after the push towards what is unseen (the middle of those cells), not the middle of
+        // the area: the robot may stand there already, and a walk back to it from the gap it opened faces
+        // away from what the push opened (`l3-s2026-015`).
+        let total: usize = unseen.iter().map(|(_, w)| *w).sum();
+        let towards = unseen
+            .iter()
+            .fold(Vec2::default(), |acc, (c, w)| acc + *c * (*w as f64))
+            * (1.0 / total.max(1) as f64);
+        rated.extend(
+            clearing_plans(belief, towards, allowed)
+                .into_iter()
+                .map(|p| {
+                    let gain = end_state(belief, &p).map_or(0, |m| revealed(&m, unseen, rule));
+                    (gain, p)
+                }),
+        );
     }
     if rated.iter().all(|(gain, _)| *gain < LOOK_MIN_CELLS) {
         return rated.into_iter().map(|(_, p)| p).collect();
@@ -1036,7 +1120,7 @@ fn explore_around(
         out.extend(walk_towards(belief, middle, 1.0, 24, allowed));
         if out.is_empty() {
             // Nothing towards the middle can be reached: a box may close the way there (a gap in a barrier).
-            return (clearing_plans(belief, allowed), true);
+            return (clearing_plans(belief, middle, allowed), true);
         }
         return (out, false);
     }
@@ -1092,17 +1176,22 @@ fn area_middle(belief: &SceneModel) -> Vec2 {
     belief.area.iter().fold(Vec2::default(), |acc, v| acc + *v) * (1.0 / n)
 }
 
-/// One push of one of the boxes nearest the robot, then a walk towards the middle of the area (as
-/// [`walk_towards`] finds it in the belief the push leaves): how a robot shut in by a box that closes a gap
-/// gets out. Tried: the [`CLEARING_PUSHES`] nearest of the search's push candidates, and for each of the
-/// [`CLEARING_BOXES`] nearest movable boxes its pushes straight along x or y ([`straight_pushes`]): a
-/// field holds hundreds of candidates, each try is a path search that fails across the whole reachable
-/// area, and the nearest box's pushes to beside every other object would otherwise fill the budget (a box
-/// 4 m away in the gap was never tried while one 2 m away was pushed beside each of six boxes). Sorted by
-/// (time, key).
-fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<Plan> {
+/// One push of a box that closes a passage ([`closes_passage`]) or of one of the boxes nearest the robot,
+/// then a walk towards `towards` (as [`walk_towards`] finds it in the belief the push leaves): how a robot
+/// shut in by a box that closes a gap gets out. Tried: the [`CLEARING_PUSHES`] nearest of the search's push
+/// candidates, and, for every movable box that closes a passage and for the [`CLEARING_BOXES`] nearest
+/// others, its pushes straight along x or y ([`straight_pushes`]): a field holds hundreds of candidates,
+/// each try is a path search that fails across the whole reachable area, and the nearest box's pushes to
+/// beside every other object would otherwise fill the budget (a box 4 m away in the gap was never tried
+/// while one 2 m away was pushed beside each of six boxes; `l3-s2026-015`: the one box in the only gap of a
+/// low barrier stood 4 m away, and the robot pushed the three boxes nearest it to and fro until its
+/// primitives ran out). Sorted by (time, key).
+fn clearing_plans(
+    belief: &SceneModel,
+    towards: Vec2,
+    allowed: &dyn Fn(&Plan) -> bool,
+) -> Vec<Plan> {
     let here = belief.robot.position_m.xy();
-    let middle = area_middle(belief);
     let distance = |p: &Primitive| {
         p.objects()
             .first()
@@ -1119,7 +1208,13 @@ fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<P
         .map(|b| (b.footprint.distance_to_point(here), b))
         .collect();
     boxes.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.id.cmp(&b.1.id)));
-    for (d, b) in boxes.into_iter().take(CLEARING_BOXES) {
+    let (plugs, others): (Vec<_>, Vec<_>) = boxes
+        .into_iter()
+        .partition(|(_, b)| closes_passage(belief, b));
+    for (d, b) in plugs
+        .into_iter()
+        .chain(others.into_iter().take(CLEARING_BOXES))
+    {
         nearest.extend(straight_pushes(b).map(|p| (d, p)));
     }
     let mut seen = BTreeSet::new();
@@ -1130,7 +1225,7 @@ fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<P
     // `allowed` judges the whole plan too: with one primitive left, a push and a walk do not fit (offered
     // anyway, the answer was refused three times and the episode gave up, `l5-s2026-037`, seed 1).
     let mut out: Vec<Plan> =
-        push_then_walk(belief, first, |m| walk_towards(m, middle, 1.0, 4, allowed))
+        push_then_walk(belief, first, |m| walk_towards(m, towards, 1.0, 4, allowed))
             .into_iter()
             .filter(|p| allowed(p))
             .collect();
@@ -1142,11 +1237,103 @@ fn clearing_plans(belief: &SceneModel, allowed: &dyn Fn(&Plan) -> bool) -> Vec<P
     out
 }
 
+/// Whether box `b` closes a passage: on two opposite sides of it something (another object facing it, or
+/// the edge of the area's bounds) is nearer than the robot surely passes (`2 × clearance radius` and one
+/// cell of the walk grid, [`arbornav_rules::WALK_CELL_M`]: a walk finds its way through a gap only where a
+/// cell's centre is clear), so that the gap the box stands in is closed to the robot until the box is
+/// moved (the box in a gap of a barrier: `l3-s2026-015`, 0.44 m estimated on one side and no walk through).
+fn closes_passage(belief: &SceneModel, b: &arbornav_rules::ModelObject) -> bool {
+    let pass = 2.0 * belief.robot_spec.clearance_radius_m() + arbornav_rules::WALK_CELL_M;
+    let f = &b.footprint;
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for v in &belief.area {
+        (x0, y0, x1, y1) = (x0.min(v.x), y0.min(v.y), x1.max(v.x), y1.max(v.y));
+    }
+    // West, east, south, north.
+    let mut closed = [
+        f.min.x - x0 < pass,
+        x1 - f.max.x < pass,
+        f.min.y - y0 < pass,
+        y1 - f.max.y < pass,
+    ];
+    for o in belief.objects.iter().filter(|o| o.id != b.id) {
+        let g = &o.footprint;
+        if g.min.y.max(f.min.y) < g.max.y.min(f.max.y) {
+            closed[0] |= g.max.x <= f.min.x + 1e-9 && f.min.x - g.max.x < pass;
+            closed[1] |= g.min.x >= f.max.x - 1e-9 && g.min.x - f.max.x < pass;
+        }
+        if g.min.x.max(f.min.x) < g.max.x.min(f.max.x) {
+            closed[2] |= g.max.y <= f.min.y + 1e-9 && f.min.y - g.max.y < pass;
+            closed[3] |= g.min.y >= f.max.y - 1e-9 && g.min.y - f.max.y < pass;
+        }
+    }
+    (closed[0] && closed[1]) || (closed[2] && closed[3])
+}
+
 /// The pushes among the search's candidate primitives.
 fn pushes(belief: &SceneModel) -> impl Iterator<Item = Primitive> {
     candidate_primitives(belief)
         .into_iter()
         .filter(|p| p.skill() == SkillKind::PushTo)
+}
+
+/// Of `plans` (best first), those whose climbs are about as likely to be within the robot's limit as the
+/// surest's, in their order. A climb's margin is the limit less the rise, both on the belief, in standard
+/// deviations of the rise's estimate (the `sigma_m` of the two heights together, at least
+/// [`MIN_RISE_SIGMA_M`]); its chance is the normal distribution's at that margin, relative to the chance at
+/// [`SURE_CLIMB_DEVIATIONS`] (a climb with more to spare counts as sure); a plan's chance is the product
+/// of its climbs'. Plans within [`SURE_CHANCE_BAND`] of the best chance are kept. Among stairs equally
+/// short, a box whose estimated top leaves the last rise right at the limit was taken over one with two
+/// centimetres to spare, because its push was quicker, and the rise proved a centimetre over
+/// (`l4-s2026-035`: a 0.16 m box below a 0.42 m platform estimated 0.41 m; the robot was stranded on the
+/// box); and of two stairs that share a rise at the limit, the one with a second rise at the limit was as
+/// likely to be taken as the one with a second rise well within it (`l2-s2026-011`).
+fn surest(belief: &SceneModel, facts: &[ObjectFacts], plans: Vec<Plan>) -> Vec<Plan> {
+    let sigma = |id: &ObjectId| {
+        facts
+            .iter()
+            .find(|o| &o.id == id)
+            .map_or(0.0, |o| o.sigma_m)
+    };
+    let limit = belief.robot_spec.max_climb_m - CLIMB_TOLERANCE_M;
+    // The logistic approximation of the standard normal distribution function (within 0.01).
+    let phi = |z: f64| 1.0 / (1.0 + (-1.702 * z).exp());
+    let log_chance = |plan: &Plan| {
+        let mut m = belief.clone();
+        let mut total = 0.0;
+        for p in &plan.primitives {
+            if let Primitive::ClimbOnto { object } = p
+                && let Some(o) = m.object(object)
+            {
+                let rise = o.top_m() - m.robot.position_m.z;
+                let from = m.robot.standing_on.as_ref().map_or(0.0, sigma);
+                let deviation = (from.powi(2) + sigma(object).powi(2))
+                    .sqrt()
+                    .max(MIN_RISE_SIGMA_M);
+                let z = ((limit - rise) / deviation).min(SURE_CLIMB_DEVIATIONS);
+                total += (phi(z) / phi(SURE_CLIMB_DEVIATIONS)).ln();
+            }
+            if m.apply(p).is_err() {
+                break;
+            }
+        }
+        total
+    };
+    let rated: Vec<(f64, Plan)> = plans.into_iter().map(|p| (log_chance(&p), p)).collect();
+    let best = rated
+        .iter()
+        .map(|(s, _)| *s)
+        .fold(f64::NEG_INFINITY, f64::max);
+    rated
+        .into_iter()
+        .filter(|(s, _)| *s >= best + SURE_CHANCE_BAND.ln() - 1e-9)
+        .map(|(_, p)| p)
+        .collect()
 }
 
 /// Two-step plans: each of `pushes` that runs on the belief, then the one-walk plan `walk` finds in the
@@ -1200,10 +1387,10 @@ fn straight_pushes(b: &arbornav_rules::ModelObject) -> impl Iterator<Item = Prim
 
 /// A walk to the reachable point of a `step_m` grid nearest to `towards` (at least `step_m` from the robot,
 /// and at least half of `step_m` nearer to `towards` than the robot is) that `allowed` lets through (a walk
-/// that failed from here is not tried again, and the next point serves), nearest first, with at most `tries` path searches: an exploration fallback, so its cost is
-/// bounded. A banned point, or one the robot cannot stand at (refused before any path search), uses no
-/// try: near a wall every point nearest the middle can be such, and a push that opened the way was then
-/// offered no walk through it.
+/// that failed from here is not tried again, and the next point serves), nearest first, giving up after
+/// `tries` points it cannot reach: an exploration fallback. A banned point, or one the robot cannot stand
+/// at (refused before any path search), uses no try: near a wall every point nearest the middle can be
+/// such, and a push that opened the way was then offered no walk through it.
 fn walk_towards(
     belief: &SceneModel,
     towards: Vec2,
@@ -1224,35 +1411,39 @@ fn walk_towards(
             .then(a.x.total_cmp(&b.x))
             .then(a.y.total_cmp(&b.y))
     });
+    // The ban first: it costs no path search. Then every walk left is judged on one distance field from
+    // the robot (`SceneModel::check_while`): a point it cannot reach costs no search of its own (each such
+    // point was an A* search over the whole reachable area, half the time of an episode in a 100-box
+    // field after a clearing push).
+    let walks: Vec<Primitive> = points
+        .into_iter()
+        .map(|p| Primitive::walk_to(Target::point(p.x, p.y)))
+        .filter(|w| {
+            allowed(&Plan {
+                primitives: vec![w.clone()],
+                cost_s: 0.0,
+            })
+        })
+        .collect();
+    if tries == 0 {
+        return None;
+    }
     let mut left = tries;
-    for p in points {
-        if left == 0 {
-            break;
-        }
-        let plan = Plan {
-            primitives: vec![Primitive::walk_to(Target::point(p.x, p.y))],
-            cost_s: 0.0,
-        };
-        // The ban first: it costs no path search.
-        if !allowed(&plan) {
-            continue;
-        }
-        match belief.check(&plan.primitives[0]) {
-            Ok(e) => {
-                return Some(Plan {
-                    cost_s: e.duration_s,
-                    ..plan
+    let mut found = None;
+    belief.check_while(&walks, |w, verdict| {
+        match verdict {
+            Ok(duration_s) => {
+                found = Some(Plan {
+                    primitives: vec![w.clone()],
+                    cost_s: duration_s,
                 });
             }
-            Err(e)
-                if matches!(
-                    e.reason,
-                    FailureReason::Blocked | FailureReason::OutsideArea
-                ) => {}
+            Err(FailureReason::Blocked | FailureReason::OutsideArea) => {}
             Err(_) => left -= 1,
         }
-    }
-    None
+        found.is_none() && left > 0
+    });
+    found
 }
 
 /// What the offline backend says it did, for the reasoning field: how it reached the answer, not a

@@ -117,3 +117,55 @@ fn a_search_cut_short_is_searched_longer_before_exploring() {
         );
     }
 }
+
+/// The offline arborist's answer to the recorded request `name`, and the branches it adds (at least one),
+/// each as [`plans`] shows a plan.
+fn edited(name: &str) -> (Value, Vec<Vec<(String, String)>>) {
+    let answer = OfflineModel::new().answer(&request(name)).unwrap();
+    let branches = plans(&serde_json::json!({"plans": answer["add"]}));
+    assert!(!branches.is_empty(), "{answer}");
+    (answer, branches)
+}
+
+/// Perfect controller, `l4-s2026-035`, the edit after the first walk: fifteen objects are new and three
+/// one-box stairs are equally short. Two of them leave the last rise at the limit on the estimates
+/// (green_box_2 and red_box_3, 0.16 m, below a platform estimated 0.41 m), the third has two centimetres
+/// to spare (blue_box_2, 0.18 m). All three were added, the tree took the quickest, green_box_2, and the
+/// platform proved 0.42 m: the robot was stranded on the box in every run. Only the surest stair is added.
+#[test]
+fn of_equally_short_stairs_the_surest_is_added() {
+    let (answer, branches) = edited("l4-s2026-035-perfect-arborist.json");
+    for b in &branches {
+        assert!(b.contains(&step("climb_onto", "blue_box_2")), "{answer}");
+        for risky in ["green_box_2", "red_box_3"] {
+            assert!(!b.contains(&step("climb_onto", risky)), "{answer}");
+        }
+    }
+}
+
+/// Perfect controller, `l2-s2026-011`, the edit after the first walk failed: blue_box (0.42 m on the
+/// estimates) stands in the only gap, and every stair onto the 0.67 m platform climbs it, with a last rise
+/// at the limit. The stairs with yellow_box_2 (0.17 m) below it have a second rise at the limit, those
+/// with black_box (0.23 m) one well within it. All were added alike, the tree took a quicker one with
+/// yellow_box_2, and its rise proved 0.26 m. Only stairs with black_box are added now.
+#[test]
+fn a_stair_with_one_rise_at_the_limit_beats_one_with_two() {
+    let (answer, branches) = edited("l2-s2026-011-perfect-arborist.json");
+    for b in &branches {
+        assert!(b.contains(&step("climb_onto", "black_box")), "{answer}");
+        assert!(!b.contains(&step("climb_onto", "yellow_box_2")), "{answer}");
+    }
+}
+
+/// Perfect controller, `l3-s2026-015`, the fourth proposal: the goal is unseen behind a low barrier whose
+/// only gap blue_box closes (0.30 m to the barrier on either side), 4 m from the robot; nothing the robot
+/// can walk to shows anything new. The clearing pushes were those of the three boxes nearest the robot,
+/// each followed by a walk towards the middle of the area, where the robot already stood: it pushed them to
+/// and fro until its primitives ran out. The box that closes a passage is pushed first, and the walk after
+/// it goes towards what is unseen.
+#[test]
+fn the_box_that_closes_the_only_gap_is_pushed_to_explore() {
+    let (answer, plans) = proposed("l3-s2026-015-perfect-proposer.json");
+    let push = step("push_to", "blue_box");
+    assert!(plans.iter().all(|p| p.first() == Some(&push)), "{answer}");
+}

@@ -165,3 +165,72 @@ async fn v5_gives_every_role_the_same_unseen_cells() {
         "{v4_cells}"
     );
 }
+
+/// What the robot saw on its way counts as seen: an observation's `seen_on_the_way` poses join the poses
+/// `unseen_m` is worked out from. Here the environment reports, with the first observation, looks from
+/// every corner of a 2 m grid in each of four headings: nothing is left unseen, where the start pose alone
+/// leaves most of S1's room unseen.
+#[tokio::test]
+async fn cells_seen_on_the_way_are_not_listed_unseen() {
+    use arbornav_core::{
+        Environment, Observation, Primitive, SkillOutcome, TaskSpec, Vec3, ViewPose,
+    };
+    struct LooksOnTheWay(common::ModelEnv);
+    impl Environment for LooksOnTheWay {
+        fn task(&self) -> &TaskSpec {
+            self.0.task()
+        }
+        fn observe(&mut self) -> Observation {
+            let mut obs = self.0.observe();
+            let b = self.0.task.bounds;
+            let mut x = b.min.x;
+            while x <= b.max.x {
+                let mut y = b.min.y;
+                while y <= b.max.y {
+                    for k in 0..4 {
+                        obs.seen_on_the_way.push(ViewPose {
+                            position_m: Vec3::new(x, y, 0.0),
+                            yaw_rad: f64::from(k) * std::f64::consts::FRAC_PI_2,
+                        });
+                    }
+                    y += 2.0;
+                }
+                x += 2.0;
+            }
+            obs
+        }
+        fn execute(&mut self, primitive: &Primitive) -> SkillOutcome {
+            self.0.execute(primitive)
+        }
+        fn goal_reached(&self) -> bool {
+            self.0.goal_reached()
+        }
+    }
+    let plain = first_unseen(&mut common::s1()).await;
+    assert!(plain > 10, "{plain}");
+    assert_eq!(first_unseen(&mut LooksOnTheWay(common::s1())).await, 0);
+}
+
+/// How many cells the first proposer request of an episode in `env` lists in `unseen_m` (prompts v3).
+async fn first_unseen(env: &mut dyn arbornav_core::Environment) -> usize {
+    let planner = Planner::builder()
+        .method(Method::Tree)
+        .model(Arc::new(OfflineModel::new()))
+        .seed(11)
+        .prompts(PromptVersion::V3)
+        .build()
+        .unwrap();
+    let mut sink = VecSink::default();
+    planner.run_episode(env, &mut sink).await.unwrap();
+    let first = sink
+        .0
+        .into_iter()
+        .find_map(|e| match e.event {
+            EpisodeEvent::LlmCall(c) if c.role.to_string() == "proposer" => Some(c),
+            _ => None,
+        })
+        .unwrap();
+    let facts: serde_json::Value =
+        serde_json::from_str(&first.request.messages.last().unwrap().content).unwrap();
+    facts["unseen_m"].as_array().map_or(0, Vec::len)
+}

@@ -99,6 +99,7 @@ impl PyEnvironment {
             objects: Vec::new(),
             new_objects: Vec::new(),
             revised_objects: Vec::new(),
+            seen_on_the_way: Vec::new(),
         })
     }
 }

@@ -297,7 +297,7 @@ fn world() -> Value {
     ]))
 }
 fn observation() -> Value {
-    object(vec![
+    let mut o = object(vec![
         ("step", int()),
         ("time_s", num("seconds")),
         (
@@ -330,7 +330,13 @@ fn observation() -> Value {
         ),
         ("new_objects", array(string())),
         ("revised_objects", array(string())),
-    ])
+    ]);
+    // Written only when the robot saw on its way (older recordings have none).
+    o["properties"]["seen_on_the_way"] = array(object(vec![
+        ("position_m", vec3()),
+        ("yaw_rad", num("radians")),
+    ]));
+    o
 }
 
 fn started() -> Body {

@@ -1150,6 +1150,26 @@ impl SceneModel {
             .collect()
     }
 
+    /// [`Self::feasible_each`] with the verdicts, as long as `go_on` wants more: it is given each
+    /// primitive's verdict in order (the seconds it takes, or why it fails) and returns whether to judge
+    /// the next. One area grid, one occupancy grid and one distance field from the robot answer them all: a
+    /// walk to a point the robot cannot reach costs no search of its own.
+    pub fn check_while<'p>(
+        &self,
+        primitives: impl IntoIterator<Item = &'p Primitive>,
+        mut go_on: impl FnMut(&'p Primitive, Result<f64, FailureReason>) -> bool,
+    ) {
+        let grid = self.area_grid();
+        let mut memo = WalkMemo::new();
+        let mut ev = StateCheck::for_search(self, &grid, &mut memo);
+        for p in primitives {
+            let verdict = ev.evaluate(p).map(|e| e.duration_s).map_err(|e| e.reason);
+            if !go_on(p, verdict) {
+                break;
+            }
+        }
+    }
+
     /// What pushing `object` to `target` would do on the one route whose box waypoints are `box_path` (an
     /// [`Effect::box_path`] computed on another model of the same scene): what a controller meets when it
     /// takes the way it believed free. Every route is tried when `box_path` is none of this push's routes.

@@ -610,6 +610,7 @@ fn beliefs_assume_untried_boxes_movable() {
         ],
         new_objects: vec![],
         revised_objects: vec![],
+        seen_on_the_way: Vec::new(),
     };
     let m = SceneModel::from_observation(&task, &obs);
     let ids: Vec<&str> = m.objects.iter().map(|o| o.id.as_str()).collect();

@@ -12,7 +12,7 @@ use crate::scenario::{PerceptionConfig, Scenario};
 use crate::world::{TruthObject, World};
 use arbornav_core::{
     Movability, ObjectId, ObjectKind, Observation, PerceivedObject, RobotSpec, Vec2, Vec3,
-    wrap_angle,
+    ViewPose, wrap_angle,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -62,6 +62,8 @@ pub struct Perception {
     encountered: BTreeSet<ObjectId>,
     /// The step of the last observation: what is seen during a primitive is seen in the next one's.
     last_step: u32,
+    /// The poses of the glimpses since the last observation, reported with the next one.
+    glimpsed_from: Vec<ViewPose>,
 }
 
 impl Perception {
@@ -76,6 +78,7 @@ impl Perception {
             learned: BTreeSet::new(),
             encountered: BTreeSet::new(),
             last_step: 0,
+            glimpsed_from: Vec::new(),
         }
     }
 
@@ -283,6 +286,7 @@ impl Perception {
             objects,
             new_objects,
             revised_objects: revised,
+            seen_on_the_way: std::mem::take(&mut self.glimpsed_from),
         }
     }
 
@@ -341,6 +345,10 @@ impl Perception {
         if !self.config.sees_on_the_way {
             return new;
         }
+        self.glimpsed_from.push(ViewPose {
+            position_m: at_m,
+            yaw_rad,
+        });
         for s in self.visible_from(world, at_m, yaw_rad, standing_on) {
             if self.remember(world, &s, step) {
                 self.encountered.insert(s.id.clone());

@@ -3,7 +3,9 @@
 
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
-use arbornav_core::{Environment, Movability, ObjectId, Primitive, RobotState, Side, Target, Vec3};
+use arbornav_core::{
+    Environment, Movability, ObjectId, Primitive, RobotState, Side, Target, Vec2, Vec3,
+};
 use arbornav_sim::{Perception, PerfectEnv, Scenario, World};
 
 fn id(s: &str) -> ObjectId {
@@ -320,8 +322,25 @@ position_m = [11.0, 1.0]
     let seen = obs.objects.iter().find(|o| o.id == id("side_box")).unwrap();
     assert!(!seen.visible);
     assert!(seen.size_sigma_m < p_sigma(&s, 3.0), "{seen:?}");
-    // The next observation reports it no more.
-    assert!(env.observe().new_objects.is_empty());
+    // The observation says where the robot looked from on its way: every 0.5 m of the walk, on the
+    // ground, facing along it, short of where it ends (it observes there anyway).
+    let along = &obs.seen_on_the_way;
+    assert!(along.len() >= 10, "{along:?}");
+    for w in along.windows(2) {
+        let step = w[1].position_m.xy().distance(w[0].position_m.xy());
+        assert!(step <= arbornav_sim::GLIMPSE_SPACING_M + 1e-6, "{along:?}");
+    }
+    for v in along {
+        assert!(v.position_m.z.abs() < 1e-9, "{v:?}");
+        assert!(
+            v.position_m.xy().distance(Vec2::new(7.0, 1.5)) > 1e-3,
+            "{v:?}"
+        );
+    }
+    // The next observation reports it no more, nor those poses.
+    let next = env.observe();
+    assert!(next.new_objects.is_empty());
+    assert!(next.seen_on_the_way.is_empty());
 }
 
 /// The remembered position of a pushed box follows it once, however often the robot saw it on the way:

@@ -36,6 +36,12 @@ impl Episode<'_, '_> {
         if obs.time_s.is_finite() {
             self.time_s = obs.time_s;
         }
+        // What the robot saw on its way counts as seen, as much as what it sees where it stopped.
+        self.poses.extend(
+            obs.seen_on_the_way
+                .iter()
+                .map(|v| (v.position_m, v.yaw_rad)),
+        );
         self.poses.push((obs.robot.position_m, obs.robot.yaw_rad));
         self.emit(EpisodeEvent::Observed {
             observation: obs.clone(),
@@ -288,5 +294,6 @@ fn empty_observation() -> Observation {
         objects: Vec::new(),
         new_objects: Vec::new(),
         revised_objects: Vec::new(),
+        seen_on_the_way: Vec::new(),
     }
 }

@@ -136,6 +136,7 @@ impl Environment for ModelEnv {
             objects,
             new_objects,
             revised_objects: Vec::new(),
+            seen_on_the_way: Vec::new(),
         }
     }
 

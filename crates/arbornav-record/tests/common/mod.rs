@@ -181,6 +181,7 @@ pub fn observation(
         ],
         new_objects: new.iter().map(|s| (*s).into()).collect(),
         revised_objects: vec![],
+        seen_on_the_way: Vec::new(),
     }
 }
 
