@@ -80,7 +80,10 @@ struct Seen {
 ///     fn task(&self) -> &TaskSpec { &self.task }
 ///     fn observe(&mut self) -> Observation {
 ///         let robot = RobotState { position_m: Vec3::new(1.0, 1.0, 0.0), yaw_rad: 0.0, standing_on: None };
-///         Observation { step: 0, time_s: self.time_s, robot, objects: vec![], new_objects: vec![], revised_objects: vec![] }
+///         Observation {
+///             step: 0, time_s: self.time_s, robot, objects: vec![], new_objects: vec![],
+///             revised_objects: vec![], seen_on_the_way: vec![],
+///         }
 ///     }
 ///     fn execute(&mut self, _: &Primitive) -> SkillOutcome {
 ///         self.time_s += 2.0;
