@@ -422,6 +422,10 @@ class Observation:
     """Ids first seen in this observation."""
     revised_objects: Sequence[str] = ()
     """Ids whose estimate changed noticeably."""
+    seen_on_the_way: Sequence[Mapping[str, Any]] = ()
+    """The poses the robot looked from on its way since the previous observation, as the simulator gives
+    them (``{"position_m": {"x", "y", "z"}, "yaw_rad"}``); empty for a world that sees only where a
+    primitive ends."""
 
     def __post_init__(self) -> None:
         _count(self.step, "Observation.step")
@@ -430,6 +434,7 @@ class Observation:
         _set(self, "objects", _items(self.objects, PerceivedObject, "Observation.objects"))
         _set(self, "new_objects", _names(self.new_objects, "Observation.new_objects"))
         _set(self, "revised_objects", _names(self.revised_objects, "Observation.revised_objects"))
+        _set(self, "seen_on_the_way", tuple(self.seen_on_the_way))
 
     def object(self, id: str) -> PerceivedObject | None:
         """The object of this id, if seen."""
@@ -443,6 +448,7 @@ class Observation:
             "objects": [o._to_native() for o in self.objects],
             "new_objects": list(self.new_objects),
             "revised_objects": list(self.revised_objects),
+            "seen_on_the_way": list(self.seen_on_the_way),
         }
 
     @staticmethod
@@ -455,6 +461,7 @@ class Observation:
             objects=tuple(PerceivedObject._from_native(o) for o in d["objects"]),
             new_objects=tuple(d["new_objects"]),
             revised_objects=tuple(d["revised_objects"]),
+            seen_on_the_way=tuple(d.get("seen_on_the_way", ())),
         )
 
 
