@@ -198,6 +198,7 @@ fn snap(v: f64) -> f64 {
 
 fn push_candidates(model: &SceneModel, out: &mut Vec<Primitive>) {
     let level = model.robot.position_m.z;
+    let gaps = fixed_gaps(model);
     for b in &model.objects {
         if !b.is_pushable() || (b.base_z_m - level).abs() > 0.02 {
             continue;
@@ -228,7 +229,96 @@ fn push_candidates(model: &SceneModel, out: &mut Vec<Primitive>) {
             let p = Vec2::new(snap(c.x + dx * s.x), snap(c.y + dy * s.y));
             out.push(Primitive::push_to(b.id.clone(), Target::point(p.x, p.y)));
         }
+        for p in lined_up(b, &gaps) {
+            out.push(Primitive::push_to(b.id.clone(), Target::point(p.x, p.y)));
+        }
     }
+}
+
+/// Gaps wider than a box by more than this are not lined up with ([`lined_up`]), metres.
+const LINE_UP_SLACK_M: f64 = 1.0;
+
+/// A free gap between two fixed objects whose footprints face each other: along `axis` (0: x, the objects
+/// side by side east-west; 1: y) it spans `lo..hi`; across it, `across_lo..across_hi` (where both face).
+struct FixedGap {
+    axis: usize,
+    lo: f64,
+    hi: f64,
+    across_lo: f64,
+    across_hi: f64,
+}
+
+/// The gaps between the objects a push cannot move (walls, platforms, boxes known immovable), in object order.
+fn fixed_gaps(model: &SceneModel) -> Vec<FixedGap> {
+    let fixed: Vec<&Rect> = model
+        .objects
+        .iter()
+        .filter(|o| !o.is_pushable())
+        .map(|o| &o.footprint)
+        .collect();
+    let mut out = Vec::new();
+    for (i, a) in fixed.iter().enumerate() {
+        for b in &fixed[i + 1..] {
+            for axis in 0..2 {
+                let (al, ah, bl, bh) = match axis {
+                    0 => (a.min.x, a.max.x, b.min.x, b.max.x),
+                    _ => (a.min.y, a.max.y, b.min.y, b.max.y),
+                };
+                let (cl, ch) = match axis {
+                    0 => (a.min.y.max(b.min.y), a.max.y.min(b.max.y)),
+                    _ => (a.min.x.max(b.min.x), a.max.x.min(b.max.x)),
+                };
+                let (lo, hi) = if ah <= bl { (ah, bl) } else { (bh, al) };
+                if cl < ch && lo < hi {
+                    out.push(FixedGap {
+                        axis,
+                        lo,
+                        hi,
+                        across_lo: cl,
+                        across_hi: ch,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The points that line box `b` up with a gap it fits through ([`fixed_gaps`], with [`crate::PUSH_GAP_M`] to
+/// spare on either side and at most [`LINE_UP_SLACK_M`] more): its centre moved sideways onto the gap's
+/// middle line, on the 0.05 m grid, when it stands off that line and outside the gap. A box that is to go
+/// through a gap a little wider than itself must be in line with it first: the other targets line it up
+/// only by chance (a stair box 1.5 cm off a 1.0 m gap's reach, `l1-s2026-024`).
+fn lined_up(b: &crate::ModelObject, gaps: &[FixedGap]) -> Vec<Vec2> {
+    let c = b.center();
+    let size = b.footprint.size();
+    let mut out: Vec<Vec2> = Vec::new();
+    for g in gaps {
+        let (width, along, across, across_c) = match g.axis {
+            0 => (size.x, c.x, size.y, c.y),
+            _ => (size.y, c.y, size.x, c.x),
+        };
+        let free = g.hi - g.lo;
+        if free < width + 2.0 * crate::PUSH_GAP_M || free > width + LINE_UP_SLACK_M {
+            continue;
+        }
+        // already in the gap's span across: it is in the gap, or beyond it
+        if across_c + across / 2.0 > g.across_lo && across_c - across / 2.0 < g.across_hi {
+            continue;
+        }
+        let middle = snap((g.lo + g.hi) / 2.0);
+        if (middle - along).abs() < TARGET_GRID_M / 2.0 {
+            continue;
+        }
+        let p = match g.axis {
+            0 => Vec2::new(middle, snap(c.y)),
+            _ => Vec2::new(snap(c.x), middle),
+        };
+        if !out.contains(&p) {
+            out.push(p);
+        }
+    }
+    out
 }
 
 /// The finite action set of the search in the model's current state, in a fixed order: walks beside every
@@ -949,7 +1039,10 @@ fn sorted(plans: Vec<Plan>, max_plans: usize) -> Vec<Plan> {
 /// * `walk_to beside(X, S)` for every climbable object X (box or platform) and side S;
 /// * `push_to B -> beside(O, S)` for every movable box B on the robot's level, every other box or platform O
 ///   and side S; and `push_to B -> point` for eight "clear the way" points: B's centre shifted along ±x by one
-///   and two footprint widths and along ±y by one and two footprint depths, snapped to the 0.05 m grid;
+///   and two footprint widths and along ±y by one and two footprint depths, snapped to the 0.05 m grid; and
+///   the points that line B up with a gap between two objects no push moves (walls, platforms, immovable
+///   boxes) that B fits through: B moved sideways onto the gap's middle line (a box that must go through a
+///   gap a little wider than itself has to be in line with it first);
 /// * `climb_onto X` for every box and platform.
 ///
 /// Walls are never targets: nothing is pushed beside a wall and the robot never walks beside one.

@@ -649,3 +649,45 @@ fn a_belief_box_that_seems_to_overlap_a_wall_can_still_be_pushed_away() {
         FailureReason::Unreachable
     );
 }
+
+#[test]
+fn a_box_is_lined_up_with_the_gap_it_must_go_through() {
+    // The belief of suite scene l1-s2026-024 after the robot had seen every box: a wall at x 4.8-5.0 with one
+    // 1.0 m gap (y 2.9-3.9), the platform behind it, the stair boxes in front. No box stands in line with
+    // the gap, and no "beside" target puts one there: the box nearest to it pushed beside another ends 1.5
+    // cm short of clearing the wall's end. Before the search lined boxes up with gaps, it found no plan
+    // within its 5 000 expansions (the robot explored until its primitives ran out, in 8 of 10 runs).
+    let sized = |id: &str, x: f64, y: f64, s: (f64, f64, f64)| {
+        ModelObject::new_box(id, Vec2::new(x, y), Vec3::new(s.0, s.1, s.2), true)
+    };
+    let m = model(
+        8.5,
+        5.0,
+        robot_at(3.5, 2.5),
+        vec![
+            wall("barrier_a1", 4.8, 3.9, 5.0, 5.0),
+            wall("barrier_a2", 4.8, 0.0, 5.0, 2.9),
+            sized("black_box", 1.89, 1.26, (0.55, 0.51, 0.18)),
+            sized("purple_box", 2.73, 1.29, (0.64, 0.63, 0.17)),
+            sized("white_box", 0.94, 2.08, (0.52, 0.58, 0.19)),
+            ModelObject::new_platform("platform", Vec2::new(6.86, 2.69), Vec3::new(1.9, 2.1, 0.34)),
+        ],
+    );
+    let result = shortest_plans(&m, &ObjectId::new("platform"), &SearchLimits::default());
+    assert!(result.complete);
+    let best = result.plans.first().expect("a plan");
+    assert_eq!(best.len(), 4, "{:?}", best.primitives);
+    // its first push puts a box on the gap's middle line, y = 3.40
+    match &best.primitives[0] {
+        Primitive::PushTo {
+            target: Target::Point { y, .. },
+            ..
+        } => assert!((y - 3.4).abs() < 1e-9, "{:?}", best.primitives),
+        p => panic!("the plan should start with a push to a point, not {p}"),
+    }
+    let mut after = m.clone();
+    for p in &best.primitives {
+        after.apply(p).unwrap();
+    }
+    assert!(after.goal_reached(&ObjectId::new("platform")));
+}

@@ -103,6 +103,14 @@ struct BenchArgs {
     /// then reports success rates by level (docs/scenarios.md, "Generating scenes").
     #[arg(long, conflicts_with = "scenarios")]
     suite: Option<String>,
+    /// With --suite: only the scenes of these levels, comma-separated (e.g. 1,2).
+    #[arg(long, value_delimiter = ',', requires = "suite")]
+    levels: Vec<u32>,
+    /// With --suite: only the scenes with these reference labels, comma-separated: optimum (solvable, the
+    /// scenes the success rate is over), infeasible, unproven. `--labels optimum,infeasible` runs every
+    /// scene the issue-11 measures count, without the unproven ones (most of the suite's time).
+    #[arg(long, value_delimiter = ',', requires = "suite", value_parser = ["optimum", "infeasible", "unproven"])]
+    labels: Vec<String>,
     /// Methods, comma-separated: without_replan, step_based, failure_based, cognition_based, tree.
     #[arg(
         long,
@@ -226,7 +234,8 @@ struct LoadedSuite {
     references: std::collections::BTreeMap<String, arbornav::sim::Reference>,
 }
 
-fn load_suite(which: &str) -> Result<LoadedSuite> {
+/// The suite `which`, only the scenes of `levels` and `labels` (each: all when empty).
+fn load_suite(which: &str, levels: &[u32], labels: &[String]) -> Result<LoadedSuite> {
     let direct = Path::new(which);
     let dir = if direct.join("suite.toml").is_file() {
         direct.to_path_buf()
@@ -248,20 +257,49 @@ fn load_suite(which: &str) -> Result<LoadedSuite> {
         levels: Default::default(),
         references: Default::default(),
     };
-    for entry in &index.scenes {
+    let wanted = |entry: &arbornav::sim::generate::SuiteEntry| {
+        (levels.is_empty() || levels.contains(&entry.level))
+            && (labels.is_empty() || labels.contains(&entry.reference))
+    };
+    for entry in index.scenes.iter().filter(|e| wanted(e)) {
         let scenario = Scenario::from_path(&dir.join(&entry.file))?;
         out.levels.insert(scenario.name.clone(), entry.level);
         out.references.insert(scenario.name.clone(), entry.label());
         out.scenarios.push(Arc::new(scenario));
     }
     if out.scenarios.is_empty() {
-        bail!("suite {} lists no scenes", dir.display());
+        if index.scenes.is_empty() {
+            bail!("suite {} lists no scenes", dir.display());
+        }
+        bail!(
+            "suite {} has no scene of level {} with label {} ({} scenes in all)",
+            dir.display(),
+            if levels.is_empty() {
+                "any".to_owned()
+            } else {
+                levels
+                    .iter()
+                    .map(u32::to_string)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            },
+            if labels.is_empty() {
+                "any".to_owned()
+            } else {
+                labels.join(",")
+            },
+            index.scenes.len()
+        );
     }
     Ok(out)
 }
 
 fn commands_bench(args: BenchArgs) -> Result<ExitCode> {
-    let suite = args.suite.as_deref().map(load_suite).transpose()?;
+    let suite = args
+        .suite
+        .as_deref()
+        .map(|which| load_suite(which, &args.levels, &args.labels))
+        .transpose()?;
     let mut scenarios: Vec<Arc<Scenario>> = match &suite {
         Some(s) => s.scenarios.clone(),
         None => args

@@ -13,7 +13,11 @@ fn cassette_dir() -> PathBuf {
 
 /// The rows of a table.md (the caption names the backend, which differs between the run and its replay).
 fn rows(table: &str) -> Vec<&str> {
-    table.lines().filter(|l| l.starts_with("| S")).collect()
+    // a scene's rows: S1..S4 by name, a suite scene (`L1-s2026-024`) by its level
+    table
+        .lines()
+        .filter(|l| l.starts_with("| S") || l.starts_with("| L"))
+        .collect()
 }
 
 #[test]
@@ -34,7 +38,9 @@ fn committed_cassettes_replay_to_their_tables() {
             std::process::id()
         ));
         let _ = std::fs::remove_dir_all(&out);
+        // `.args` name suite scenes by their path from the workspace root
         let status = Command::new(env!("CARGO_BIN_EXE_arbornav"))
+            .current_dir(cassette_dir().join("../.."))
             .arg("bench")
             .args(args.split_whitespace())
             .args(["--backend", "replay", "--cassette"])

@@ -82,3 +82,71 @@ fn the_generator_writes_the_committed_scenes_again() {
         }
     }
 }
+
+#[test]
+fn bench_runs_only_the_levels_and_labels_asked_for() {
+    let index = SuiteIndex::load(&suite_dir()).unwrap();
+    let wanted: Vec<&SuiteEntry> = index
+        .scenes
+        .iter()
+        .filter(|s| s.level == 2 && s.reference == "infeasible")
+        .collect();
+    assert!(!wanted.is_empty());
+    let out_dir =
+        std::env::temp_dir().join(format!("arbornav-suite-filter-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_arbornav"))
+            .current_dir(suite_dir().join("../../.."))
+            .args([
+                "bench",
+                "--suite",
+                "standard",
+                "--methods",
+                "tree",
+                "--runs",
+                "1",
+            ])
+            .args(["--no-report", "-q", "--out"])
+            .arg(&out_dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--levels", "2", "--labels", "infeasible"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = std::fs::read_to_string(out_dir.join("episodes.jsonl")).unwrap();
+    let mut ran: Vec<String> = lines
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["scenario"]
+                .as_str()
+                .unwrap()
+                .to_owned()
+        })
+        .collect();
+    ran.sort();
+    let mut names: Vec<String> = wanted
+        .iter()
+        .map(|s| {
+            arbornav::sim::Scenario::from_path(&suite_dir().join(&s.file))
+                .unwrap()
+                .name
+        })
+        .collect();
+    names.sort();
+    assert_eq!(ran, names);
+    // a filter that leaves nothing is an error that says what was asked
+    let out = run(&["--levels", "1", "--labels", "infeasible"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no scene of level 1 with label infeasible"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&out_dir);
+}
