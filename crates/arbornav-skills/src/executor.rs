@@ -66,6 +66,17 @@ const APPROACH_GAP_M: f64 = 0.05;
 const NEAR_END_M: f64 = 0.25;
 const NEAR_END_YAW_RAD: f64 = 0.4;
 const NEAR_END_STALL_S: f64 = 1.5;
+/// A walk on the ground that stalls this close to its end (metres) for this long (seconds), with a straight
+/// way there on the map, finishes under a plain controller: turn towards the end, walk straight to it,
+/// turn to the end heading. The walk policy holds still there at times, 0.3-0.4 m short, most often when
+/// the end heading is far from the heading it arrives with (`l3-s2026-032`, physics: three walks stuck
+/// 0.27-0.39 m short in one episode, four in another).
+const FINISH_M: f64 = 0.6;
+const FINISH_AFTER_S: f64 = 2.0;
+/// The finishing controller: heading error (radians) above which it turns on the spot, and its speeds.
+const FINISH_TURN_RAD: f64 = 0.35;
+const FINISH_MAX_M_S: f64 = 0.3;
+const FINISH_MIN_M_S: f64 = 0.06;
 /// How far a walk may push a box before it stops (a walk that brushes a box moves it a few centimetres).
 /// Without the stop, a look walk whose end point lay in a box the robot had not seen shoved it 0.5 m, and the
 /// walk beside it that followed shoved it 1.2 m more, away from the platform its stair needed
@@ -74,6 +85,14 @@ const WALK_SHOVE_M: f64 = 0.15;
 /// A box this close to the body (beyond half its length) when a walk begins is one it touches: leaving it may
 /// nudge it, and that does not stop the walk.
 const WALK_TOUCH_M: f64 = 0.1;
+
+/// Extra clearance a walk on the ground keeps from what it passes when it can, metres: with it the 0.70 m
+/// body has room to turn at the corners of its path (the planner's clearance, half its width and 5 cm,
+/// does not: in `l3-s2026-032`, physics, a walk round the end of a screen through a 0.5 m gap got stuck
+/// at the gap's mouth three times in a row, the body's end against the wall as it turned).
+const WALK_ROOM_M: f64 = 0.15;
+/// The roomy way is taken when it is at most this much longer than the plain one (times, plus metres).
+const WALK_ROOM_DETOUR: (f64, f64) = (1.5, 2.0);
 
 /// Extra clearance kept round a box the robot walks round to push, metres, and the straight run-in to
 /// the approach pose from outside it.
@@ -264,6 +283,31 @@ impl Attempt<'_> {
         self.s.world.scene_model(&self.s.task, objects)
     }
 
+    /// The way a walk on the ground takes from `here` to `end`: on the map with every object grown by
+    /// [`WALK_ROOM_M`] (but those already that close to `here` or `end`, which would close them), when that
+    /// way exists and is at most [`WALK_ROOM_DETOUR`] longer than the plain one; else the plain way of the
+    /// map (the one the rules checked). `None` when the map has no way at all.
+    fn walk_route(&self, here: Vec2, end: Vec2) -> Option<Vec<Vec2>> {
+        let plain = self.map().walk_path(here, end)?;
+        if self.s.world.robot().standing_on.is_some() {
+            return Some(plain);
+        }
+        let room = self.s.task.robot.clearance_radius_m() + WALK_ROOM_M;
+        let mut roomy = self.map();
+        for o in &mut roomy.objects {
+            let near = |p: Vec2| o.footprint.distance_to_point(p) <= room;
+            if !near(here) && !near(end) {
+                o.footprint = o.footprint.inflate(WALK_ROOM_M);
+            }
+        }
+        let length = |p: &[Vec2]| p.windows(2).map(|w| w[0].distance(w[1])).sum::<f64>();
+        let (times, plus) = WALK_ROOM_DETOUR;
+        match roomy.walk_path(here, end) {
+            Some(r) if length(&r) <= times * length(&plain) + plus => Some(r),
+            _ => Some(plain),
+        }
+    }
+
     /// One control period of `skill` towards `goal`: observe, act, five physics steps. Returns the
     /// objects the body pressed against in any of them.
     /// The period ends early, at the physics step where `done` is reached (so that a fast robot does not
@@ -438,6 +482,7 @@ impl Attempt<'_> {
         let mut best = f64::INFINITY;
         let mut best_at = self.s.time_s;
         let mut seg = 0usize;
+        let mut finishing = false;
         loop {
             if final_goal.reached(&self.s.world)? {
                 return Ok(());
@@ -457,7 +502,7 @@ impl Attempt<'_> {
                 // the way it follows: it may still pass, or it meets what stops it.
                 if no_shoving
                     && self.closes(&seen, here, &path[seg.min(path.len() - 1)..])
-                    && let Some(again) = self.map().walk_path(here, end)
+                    && let Some(again) = self.walk_route(here, end)
                 {
                     path = again;
                     seg = 0;
@@ -488,6 +533,19 @@ impl Attempt<'_> {
             if close && self.s.time_s - best_at > NEAR_END_STALL_S {
                 return Ok(());
             }
+            if no_shoving
+                && !finishing
+                && here.distance(end) <= FINISH_M
+                && self.s.time_s - best_at > FINISH_AFTER_S
+                && self.map().walk_path(here, end).is_some_and(|p| {
+                    // about straight: the grid's way is no longer than the line by more than a cell or two
+                    let length: f64 = p.windows(2).map(|w| w[0].distance(w[1])).sum();
+                    length <= 1.15 * here.distance(end) + 0.1
+                })
+            {
+                finishing = true;
+                best_at = self.s.time_s;
+            }
             if self.s.time_s - best_at > self.c.config.stuck_after_s {
                 self.meet_unseen_near_robot();
                 return Err(failure(
@@ -505,7 +563,13 @@ impl Attempt<'_> {
                     format!("the robot did not reach {what} within {timeout_s:.0} s"),
                 ));
             }
-            let pressed = self.control_step(SkillKind::WalkTo, &goal, &final_goal)?;
+            let pressed = if finishing {
+                self.c.loco.step_up = gait_steps_up(SkillKind::WalkTo);
+                let cmd = self.finishing_command(end, yaw_rad);
+                self.physics_steps(cmd, SUBSTEPS, Some(&final_goal))
+            } else {
+                self.control_step(SkillKind::WalkTo, &goal, &final_goal)?
+            };
             if let Some((id, moved)) = self.shoved(&boxes_at, &pressed) {
                 if !self.s.perception.knows(&id) {
                     self.met.push(id.clone());
@@ -521,6 +585,33 @@ impl Attempt<'_> {
                 ));
             }
         }
+    }
+
+    /// The finishing controller's command towards the end pose (`end`, `yaw_rad`; see [`FINISH_M`]): turn on
+    /// the spot towards the end while it is off by more than [`FINISH_TURN_RAD`], walk straight to within
+    /// [`NEAR_END_M`] of it (slowing into it), then turn to the end heading.
+    fn finishing_command(&self, end: Vec2, yaw_rad: f64) -> VelocityCommand {
+        let r = self.s.world.robot();
+        let here = r.position_m.xy();
+        let max_yaw = self.c.loco.limits.max_yaw_rate_rad_s;
+        let turn = |err: f64| (2.0 * err).clamp(-max_yaw, max_yaw);
+        let to_end = end - here;
+        let d = to_end.length();
+        // Within NEAR_END_M the position is close enough (the walk then ends once the heading is too,
+        // see `follow_minding`): a walk beside an object may end where the body's front meets it.
+        if d > 0.8 * NEAR_END_M {
+            let err = arbornav_core::wrap_angle(to_end.y.atan2(to_end.x) - r.yaw_rad);
+            if err.abs() > FINISH_TURN_RAD {
+                return VelocityCommand::new(0.0, 0.0, turn(err));
+            }
+            let v = (0.8 * d).clamp(FINISH_MIN_M_S, FINISH_MAX_M_S);
+            return VelocityCommand::new(v, 0.0, turn(err));
+        }
+        VelocityCommand::new(
+            0.0,
+            0.0,
+            turn(arbornav_core::wrap_angle(yaw_rad - r.yaw_rad)),
+        )
     }
 
     /// Whether one of the objects `seen` comes within the robot's clearance of the way left: from `here`
@@ -560,7 +651,9 @@ impl Attempt<'_> {
             .map_err(|e| failure(e.reason, e.detail))?;
         let here = self.s.world.robot().position_m.xy();
         let end = effect.robot.position_m.xy();
-        let path = map.walk_path(here, end).unwrap_or_else(|| vec![here, end]);
+        let path = self
+            .walk_route(here, end)
+            .unwrap_or_else(|| vec![here, end]);
         let what = match primitive.target() {
             Some(t) => t.to_string(),
             None => "the target".to_string(),

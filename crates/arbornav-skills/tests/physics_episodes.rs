@@ -232,3 +232,31 @@ fn a_box_beside_the_platform_is_climbed_towards_it_and_stays_put() {
     let out = env.execute(&Primitive::climb_onto(platform.clone()));
     assert_eq!(out.failure, None, "{out:?}");
 }
+
+/// A walk that stalls near its end finishes it. In `l3-s2026-032` (seed 2710247009873068655) the first look
+/// walk ends south of a screen, and the second, to (9.50, 5.50) north of it, went round the screen's end and
+/// held still 0.39 m short, its heading 0.7 rad off the way to the end: `stuck`, and three more walks of the
+/// episode stuck so. Now a walk stalled within 0.6 m of its end, with a straight way there, finishes under a
+/// plain controller.
+#[test]
+fn a_walk_that_stalls_near_its_end_finishes_it() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/suites/standard/l3-s2026-032.toml");
+    let scenario = Scenario::from_path(&path).expect("suite scene");
+    let mut env = PhysicsEnv::with_controller(
+        &scenario,
+        2710247009873068655,
+        PolicyController::new(policies()),
+    );
+    env.observe();
+    let first = env.execute(&Primitive::walk_to(Target::point(9.5, 4.5)));
+    assert_eq!(first.failure, None, "{first:?}");
+    env.observe();
+    let out = env.execute(&Primitive::walk_to(Target::point(9.5, 5.5)));
+    assert_eq!(out.failure, None, "{out:?}");
+    let at = env.world().robot().position_m.xy();
+    assert!(
+        at.distance(arbornav_core::Vec2::new(9.5, 5.5)) <= 0.25,
+        "ended at {at:?}"
+    );
+}
