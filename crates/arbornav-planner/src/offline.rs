@@ -43,7 +43,8 @@ use arbornav_llm::{
     BackendInfo, ChatModel, ChatRequest, ChatResponse, LlmError, Role, counted_usage,
 };
 use arbornav_rules::{
-    Plan, SceneModel, SearchBudget, SearchLimits, candidate_primitives, shortest_plans_within,
+    Plan, SceneModel, SearchBudget, SearchLimits, SearchStop, candidate_primitives,
+    shortest_plans_within,
 };
 use arbornav_trace::LlmRole;
 use rand::{RngExt, SeedableRng};
@@ -71,16 +72,48 @@ pub struct OfflineModel {
 /// is 600 otherwise): five times the budget, spent only where a walk would show nothing new.
 const DEEP_SEARCH_EXPANSIONS: usize = 3_000;
 
-/// And most primitives it evaluates (about 0.15 s): in a field of a hundred boxes a state has thousands of
-/// pushes, and 3 000 expansions there tripled the episode's time (`l5-s2026-018`: 16 → 53 s).
+/// Most primitives one search evaluates (walks and pushes, about 2–3 µs each on this project's 2-core
+/// machine: 0.2–0.3 s), the deep search's too. In a field of a hundred boxes a state has thousands of pushes:
+/// unbounded, the 600 expansions of a search that found nothing took 6.3 million evaluations and 9.5 s, three
+/// times in one episode of `l5-s2026-018` (28 of its 29 s). On one run of the suite's labelled scenes 4 of
+/// the 213 searches that found a plan took more (the 95th percentile took 35 000), and the searches stopped
+/// early took 98 % of all search time.
+const SEARCH_BUDGET: SearchBudget = SearchBudget {
+    max_evaluations: Some(400_000),
+    time_limit: None,
+};
+
+/// The deep search's budget: as much evaluation as a plain search, for the states a plain search's 600
+/// expansions did not reach on a scene where states have few primitives. A plain search that stopped on
+/// this budget has evaluated what the deep one would (it expands the same states in the same order), so
+/// the deep search runs only after a plain search stopped on its expansions with evaluations to spare.
 const DEEP_SEARCH_BUDGET: SearchBudget = SearchBudget {
     max_evaluations: Some(100_000),
     time_limit: None,
 };
 
-/// Search results by the JSON of (belief, goal, limits, budget): the plans, and whether the search was
-/// complete.
-type SearchCache = BTreeMap<String, (Vec<Plan>, bool)>;
+/// Search results by the JSON of (belief, goal, limits, budget).
+type SearchCache = BTreeMap<String, Searched>;
+
+/// What one search found: the plans, what stopped it early (`None`: it was complete, so an empty list
+/// proves there is no plan within the limits), and how many primitives it evaluated.
+#[derive(Clone, Debug)]
+struct Searched {
+    plans: Vec<Plan>,
+    stopped: Option<SearchStop>,
+    evaluations: u64,
+}
+
+impl Searched {
+    /// Whether the deep search would get further than this plain one: it stopped on its expansions with
+    /// evaluations to spare under [`DEEP_SEARCH_BUDGET`] (both expand the same states in the same order).
+    fn deeper(&self) -> bool {
+        self.stopped == Some(SearchStop::Expansions)
+            && DEEP_SEARCH_BUDGET
+                .max_evaluations
+                .is_none_or(|most| self.evaluations < most)
+    }
+}
 
 /// Most belief states whose search results are kept; the cache is emptied when it is full.
 const SEARCH_CACHE_ENTRIES: usize = 4096;
@@ -299,24 +332,18 @@ impl OfflineModel {
 
     /// `shortest_plans` on the belief, memoized.
     fn search(&self, belief: &SceneModel, goal: &ObjectId, max_steps: u32) -> Vec<Plan> {
-        self.search_with(
-            belief,
-            goal,
-            &self.limits(max_steps),
-            &SearchBudget::default(),
-        )
-        .0
+        self.search_with(belief, goal, &self.limits(max_steps), &SEARCH_BUDGET)
+            .plans
     }
 
-    /// `shortest_plans_within` on the belief with these limits and budget, memoized: the plans, and whether
-    /// the search was complete (so that an empty list proves there is no plan within the limits).
+    /// `shortest_plans_within` on the belief with these limits and budget, memoized.
     fn search_with(
         &self,
         belief: &SceneModel,
         goal: &ObjectId,
         limits: &SearchLimits,
         budget: &SearchBudget,
-    ) -> (Vec<Plan>, bool) {
+    ) -> Searched {
         let key = serde_json::to_string(&(belief, goal, limits, budget)).unwrap_or_default();
         let lock = |c: &Mutex<SearchCache>| {
             // A poisoned cache only means another episode panicked mid-insert: the data is still plain.
@@ -331,7 +358,11 @@ impl OfflineModel {
             return hit;
         }
         let result = shortest_plans_within(belief, goal, limits, budget);
-        let found = (result.plans, result.complete);
+        let found = Searched {
+            plans: result.plans,
+            stopped: result.stopped,
+            evaluations: result.evaluations,
+        };
         if !key.is_empty() {
             let mut c = self
                 .cache
@@ -514,13 +545,8 @@ impl OfflineModel {
         let mut strict = belief.clone();
         strict.robot_spec.max_climb_m = limit;
         let again: Vec<Plan> = self
-            .search_with(
-                &strict,
-                goal,
-                &self.limits(max_steps),
-                &SearchBudget::default(),
-            )
-            .0
+            .search_with(&strict, goal, &self.limits(max_steps), &SEARCH_BUDGET)
+            .plans
             .into_iter()
             .filter(|p| allowed(p))
             .collect();
@@ -550,16 +576,20 @@ impl OfflineModel {
         let plain = belief.robot.standing_on.is_some().then_some(belief);
         let searched = [Self::planning(belief.clone())];
         let searched: Vec<&SceneModel> = searched.iter().chain(plain).collect();
-        let mut cut_short = false;
+        // The beliefs whose search stopped on its expansions with evaluations to spare: a deeper search may
+        // still find a plan there.
+        let mut cut_short: Vec<&SceneModel> = Vec::new();
         for b in &searched {
-            let (found, complete) =
-                self.search_with(b, goal, &self.limits(max_steps), &SearchBudget::default());
-            let found: Vec<Plan> = found.into_iter().filter(allowed).collect();
+            let searched = self.search_with(b, goal, &self.limits(max_steps), &SEARCH_BUDGET);
+            let deeper = searched.deeper();
+            let found: Vec<Plan> = searched.plans.into_iter().filter(allowed).collect();
             if !found.is_empty() {
                 let found = self.without_stranding(b, goal, max_steps, found, &allowed);
                 return surest(belief, &scene.objects, found);
             }
-            cut_short |= !complete;
+            if deeper {
+                cut_short.push(b);
+            }
         }
         // On a top from which no plan leaves (the body stopped short of where the climb would have put it, or
         // a push left the box farther from the next top than planned): walk within the top towards a higher
@@ -572,15 +602,15 @@ impl OfflineModel {
         // five-primitive plan took 777 expansions, and the robot walked between two sides of the platform
         // until its primitives ran out; `l2-s2026-037`: a stair of three pushes, every box in view, and the
         // robot walked to look at unseen cells instead).
-        if cut_short {
+        if !cut_short.is_empty() {
             let deep = SearchLimits {
                 max_expansions: DEEP_SEARCH_EXPANSIONS,
                 ..self.limits(max_steps)
             };
-            for b in &searched {
+            for b in cut_short {
                 let found: Vec<Plan> = self
                     .search_with(b, goal, &deep, &DEEP_SEARCH_BUDGET)
-                    .0
+                    .plans
                     .into_iter()
                     .filter(allowed)
                     .collect();
@@ -1737,6 +1767,53 @@ mod tests {
         assert!(hopeful(&scene(0.23), 0.03, &uncertain).is_empty());
         // 15 cm over: no stair even as if the robot climbed higher.
         assert!(hopeful(&scene(0.12), 0.2, &uncertain).is_empty());
+    }
+
+    /// A field of a hundred boxes: the plain search stops on its evaluation budget (unbounded, its 600
+    /// expansions took 6.3 million evaluations and 9.5 s there, `l5-s2026-018`), and the deep search, which
+    /// would evaluate the same primitives again and stop sooner, is not run after it. After a plain search
+    /// that ran out of expansions with evaluations to spare, it is.
+    #[test]
+    fn a_search_in_a_field_of_boxes_stops_on_its_budget_and_is_not_repeated_deeper() {
+        let platform = ObjectId::from("platform");
+        let mut objects: Vec<ModelObject> = (0..100)
+            .map(|k| {
+                let (i, j) = ((k % 10) as f64, (k / 10) as f64);
+                ModelObject::new_box(
+                    format!("box_{k}"),
+                    Vec2::new(2.0 + 1.5 * i, 2.0 + 1.5 * j),
+                    Vec3::new(0.5, 0.5, 0.2 * ((k % 3 + 1) as f64)),
+                    true,
+                )
+            })
+            .collect();
+        objects.push(ModelObject::new_platform(
+            platform.clone(),
+            Vec2::new(18.8, 18.8),
+            Vec3::new(1.6, 1.6, 0.8),
+        ));
+        let field = room([20.0, 20.0], Vec3::new(0.8, 0.8, 0.0), None, objects);
+        let model = OfflineModel::new();
+        let plain = model.search_with(&field, &platform, &model.limits(10), &SEARCH_BUDGET);
+        assert_eq!(plain.stopped, Some(SearchStop::Evaluations));
+        assert_eq!(Some(plain.evaluations), SEARCH_BUDGET.max_evaluations);
+        assert!(!plain.deeper());
+        let spare = Searched {
+            plans: Vec::new(),
+            stopped: Some(SearchStop::Expansions),
+            evaluations: 20_000,
+        };
+        assert!(spare.deeper());
+        let spent = Searched {
+            evaluations: 100_000,
+            ..spare.clone()
+        };
+        assert!(!spent.deeper());
+        let complete = Searched {
+            stopped: None,
+            ..spare
+        };
+        assert!(!complete.deeper());
     }
 
     /// A robot by the middle of an empty room, sent "towards the middle", was sent to the next grid point

@@ -602,7 +602,6 @@ impl<'g> Occupancy<'g> {
     pub(crate) fn path(&self, start: Vec2, goal: Vec2) -> Option<(f64, Vec<Vec2>)> {
         let ignore = self.start_ignore(start);
         let mut best = u64::MAX;
-        let mut best_cell: Option<usize> = None;
         let direct = dist(start, goal);
         if direct <= 1.5 * self.grid.cell_m && self.segment_clear(start, goal, &ignore) {
             best = u64::from(units(direct));
@@ -615,21 +614,46 @@ impl<'g> Occupancy<'g> {
         if goal_links.is_empty() && best == u64::MAX {
             return None;
         }
+        ASTAR.with(|scratch| {
+            let mut scratch = scratch.borrow_mut();
+            let found = self.astar(start, goal, &ignore, best, &goal_links, &mut scratch);
+            scratch.reset();
+            found
+        })
+    }
+
+    /// The search of [`Occupancy::path`] on reused buffers (`best`: the direct segment's length, or
+    /// `u64::MAX`).
+    fn astar(
+        &self,
+        start: Vec2,
+        goal: Vec2,
+        ignore: &[usize],
+        mut best: u64,
+        goal_links: &[(usize, u32)],
+        scratch: &mut AStarScratch,
+    ) -> Option<(f64, Vec<Vec2>)> {
         let n = self.free.len();
-        let mut dist = vec![INF; n];
-        let mut parent = vec![NO_PARENT; n];
-        let mut heap = BinaryHeap::new();
+        let mut best_cell: Option<usize> = None;
+        scratch.fit(n);
+        let AStarScratch {
+            dist,
+            parent,
+            touched,
+            heap,
+        } = scratch;
         // admissible: a little below the straight-line distance, which grid steps never beat by more
         let h = |idx: usize| {
             let d = self.grid.centre_of(idx) - goal;
             units(d.dot(d).sqrt() * 0.9998)
         };
-        for (idx, d) in self.connections(start, &ignore) {
+        for (idx, d) in self.connections(start, ignore) {
             let d = units(d);
             if let Some(slot) = dist.get_mut(idx)
                 && d < *slot
             {
                 *slot = d;
+                touched.push(idx);
                 heap.push(pack(d.saturating_add(h(idx)), idx));
             }
         }
@@ -659,6 +683,7 @@ impl<'g> Occupancy<'g> {
                     && nd < *slot
                 {
                     *slot = nd;
+                    touched.push(m);
                     if let Some(p) = parent.get_mut(m) {
                         *p = idx as u32;
                     }
@@ -689,6 +714,48 @@ impl<'g> Occupancy<'g> {
         pts.push(goal);
         Some((metres(best), simplify(pts)))
     }
+}
+
+/// The buffers of one A* search ([`Occupancy::path`]), kept between searches on a thread: a walk is checked
+/// thousands of times per plan search, and allocating and filling two arrays of every grid cell per walk
+/// cost more than the search itself on a large area.
+#[derive(Default)]
+struct AStarScratch {
+    /// Cost to each cell, `INF` where not reached; only the `touched` cells differ from `INF`.
+    dist: Vec<u32>,
+    /// Each reached cell's predecessor, `NO_PARENT` outside `touched`.
+    parent: Vec<u32>,
+    /// Cells whose `dist` or `parent` was written since the last reset (repeats allowed).
+    touched: Vec<usize>,
+    heap: BinaryHeap<std::cmp::Reverse<u64>>,
+}
+
+impl AStarScratch {
+    /// Makes room for `n` cells, each unreached.
+    fn fit(&mut self, n: usize) {
+        if self.dist.len() < n {
+            self.dist.resize(n, INF);
+            self.parent.resize(n, NO_PARENT);
+        }
+    }
+
+    /// Every cell unreached again, the heap empty.
+    fn reset(&mut self) {
+        for &idx in &self.touched {
+            if let Some(d) = self.dist.get_mut(idx) {
+                *d = INF;
+            }
+            if let Some(p) = self.parent.get_mut(idx) {
+                *p = NO_PARENT;
+            }
+        }
+        self.touched.clear();
+        self.heap.clear();
+    }
+}
+
+thread_local! {
+    static ASTAR: RefCell<AStarScratch> = RefCell::new(AStarScratch::default());
 }
 
 /// Drops waypoints that lie on the straight line between their neighbours.
