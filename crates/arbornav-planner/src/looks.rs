@@ -124,11 +124,20 @@ pub(crate) fn look_walks(
             .then(a.1.x.total_cmp(&b.1.x))
             .then(a.1.y.total_cmp(&b.1.y))
     });
-    candidates
+    let walks: Vec<Primitive> = candidates
         .into_iter()
         .take(LOOK_CHECKS)
-        .filter_map(|(_, p)| {
-            let walk = Primitive::walk_to(Target::point(p.x, p.y));
+        .map(|(_, p)| Primitive::walk_to(Target::point(p.x, p.y)))
+        .collect();
+    // Which walks the robot can make, judged on one distance field first: A* to a point it cannot reach
+    // searches the whole reachable area, and in a field of a hundred boxes that was a quarter of an
+    // episode's time. A* then gives the path of each walk left, and so the heading it ends in.
+    let feasible = belief.feasible_each(&walks);
+    walks
+        .into_iter()
+        .zip(feasible)
+        .filter(|(_, ok)| *ok)
+        .filter_map(|(walk, _)| {
             // A walk moves no object: the objects of the belief hide what they hide from its end too.
             let e = belief.check(&walk).ok()?;
             let gain = revealed_at(belief, unseen, &e.robot, rule);
