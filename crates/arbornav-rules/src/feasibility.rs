@@ -332,14 +332,10 @@ fn convex_hull(mut pts: Vec<Vec2>) -> Vec<Vec2> {
 /// Whether the convex polygon `hull` and the rectangle overlap by more than the touch tolerance (SAT).
 fn convex_overlaps_rect(hull: &[Vec2], r: &Rect) -> bool {
     let rc = corners(r);
-    let mut axes = vec![Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)];
-    for k in 0..hull.len() {
-        let e = hull[(k + 1) % hull.len()] - hull[k];
-        if let Some(n) = Vec2::new(-e.y, e.x).normalized() {
-            axes.push(n);
-        }
-    }
-    for ax in axes {
+    // Separating axes: the rectangle's two, then each hull edge's normal. No list of them is built: this
+    // runs for every object beside every push the search tries (a `Vec` per call was a tenth of a search's
+    // time in allocation alone).
+    let separates = |ax: Vec2| {
         let (mut a0, mut a1) = (f64::INFINITY, f64::NEG_INFINITY);
         for p in hull {
             let t = p.dot(ax);
@@ -352,11 +348,18 @@ fn convex_overlaps_rect(hull: &[Vec2], r: &Rect) -> bool {
             b0 = b0.min(t);
             b1 = b1.max(t);
         }
-        if a1 <= b0 + TOUCH_EPS_M || b1 <= a0 + TOUCH_EPS_M {
-            return false;
-        }
+        a1 <= b0 + TOUCH_EPS_M || b1 <= a0 + TOUCH_EPS_M
+    };
+    if separates(Vec2::new(1.0, 0.0)) || separates(Vec2::new(0.0, 1.0)) {
+        return false;
     }
-    true
+    let edges = hull.iter().zip(hull.iter().cycle().skip(1));
+    !edges
+        .filter_map(|(a, b)| {
+            let e = *b - *a;
+            Vec2::new(-e.y, e.x).normalized()
+        })
+        .any(separates)
 }
 
 /// Beliefs are noisy: a box may appear to overlap its neighbour by a few centimetres. For the sweep check
@@ -1374,5 +1377,36 @@ impl fmt::Display for SceneModel {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Rect {
+        Rect {
+            min: Vec2::new(x0, y0),
+            max: Vec2::new(x1, y1),
+        }
+    }
+
+    /// The sweep of a box pushed diagonally (a hexagon) against rectangles: separated along x or y, along a
+    /// diagonal edge's normal only (inside the bounding box but clear of the sweep), touching (allowed), and
+    /// overlapping.
+    #[test]
+    fn a_diagonal_sweep_overlaps_only_what_it_crosses() {
+        let mut pts = corners(&rect(0.0, 0.0, 1.0, 1.0)).to_vec();
+        pts.extend(corners(&rect(3.0, 3.0, 4.0, 4.0)));
+        let hull = convex_hull(pts);
+        assert_eq!(hull.len(), 6);
+        assert!(!convex_overlaps_rect(&hull, &rect(5.0, 0.0, 6.0, 1.0)));
+        assert!(!convex_overlaps_rect(&hull, &rect(0.0, 5.0, 1.0, 6.0)));
+        // In the sweep's bounding box, but below its lower diagonal edge (from (1, 0) to (4, 3)).
+        assert!(!convex_overlaps_rect(&hull, &rect(3.0, 0.0, 4.0, 0.5)));
+        // Touching the sweep's west side (x = 0) exactly: allowed.
+        assert!(!convex_overlaps_rect(&hull, &rect(-1.0, -1.0, 0.0, 0.5)));
+        assert!(convex_overlaps_rect(&hull, &rect(1.5, 1.5, 2.0, 2.0)));
+        assert!(convex_overlaps_rect(&hull, &rect(2.5, 1.0, 3.5, 1.6)));
     }
 }
