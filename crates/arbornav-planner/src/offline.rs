@@ -1158,16 +1158,27 @@ fn explore_around(
         .iter()
         .map(|s| Primitive::walk_to(Target::beside(goal.clone(), *s)))
         .collect();
-    out.extend(walks.iter().filter_map(|w| {
-        belief.check(w).ok().filter(moves_away).map(|e| Plan {
-            primitives: vec![w.clone()],
-            cost_s: e.duration_s,
-        })
-    }));
+    // The points beside the goal the robot cannot walk to now.
+    let mut shut: Vec<Vec2> = Vec::new();
+    for w in &walks {
+        match belief.check(w) {
+            Ok(e) if moves_away(&e) => out.push(Plan {
+                primitives: vec![w.clone()],
+                cost_s: e.duration_s,
+            }),
+            Ok(_) => {}
+            Err(_) => shut.extend(w.target().and_then(|t| belief.resolve_target(t, None).ok())),
+        }
+    }
     if out.is_empty() && belief.robot.standing_on.is_none() {
-        // One push (any candidate of the search), then a walk to one of the two goal sides nearest the
-        // robot after the push: at most two walk searches per push keeps this fallback cheap.
-        out.extend(push_then_walk(belief, pushes(belief), |m| {
+        // One push of a box that stands between the robot and a side it cannot walk to now (the search's
+        // candidates of the boxes of `boxes_between`: no other push can open that walk), then a walk to
+        // one of the two goal sides nearest the robot after the push. Every push of every box was tried
+        // here before: in a field of a hundred boxes, thousands of pushes each followed by two walk
+        // searches that failed across the whole area (21 of the 25 s of one episode, `l5-s2026-016`).
+        let between = belief.boxes_between(&shut);
+        let pushes = pushes(belief).filter(|p| p.objects().iter().any(|o| between.contains(o)));
+        out.extend(push_then_walk(belief, pushes, |m| {
             let at = m.robot.position_m.xy();
             let dist = |w: &Primitive| {
                 w.target()
@@ -1367,14 +1378,22 @@ fn surest(belief: &SceneModel, facts: &[ObjectFacts], plans: Vec<Plan>) -> Vec<P
 }
 
 /// Two-step plans: each of `pushes` that runs on the belief, then the one-walk plan `walk` finds in the
-/// belief it leaves (pushes after which it finds none are left out).
+/// belief it leaves (pushes after which it finds none are left out). Which pushes run is judged first on
+/// one distance field from the robot ([`SceneModel::feasible_each`]); only those are applied, each with its
+/// walks searched in full (applying every candidate ran A* to its approach side: 6 % of the time of the
+/// suite's levels 3–5, in the pushes that clear the way).
 fn push_then_walk(
     belief: &SceneModel,
     pushes: impl Iterator<Item = Primitive>,
     walk: impl Fn(&SceneModel) -> Option<Plan>,
 ) -> Vec<Plan> {
+    let pushes: Vec<Primitive> = pushes.collect();
+    let runs = belief.feasible_each(&pushes);
     pushes
-        .filter_map(|push| {
+        .into_iter()
+        .zip(runs)
+        .filter(|(_, runs)| *runs)
+        .filter_map(|(push, _)| {
             let mut m = belief.clone();
             let e = m.apply(&push).ok()?;
             let w = walk(&m)?;

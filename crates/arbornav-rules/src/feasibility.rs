@@ -181,6 +181,19 @@ fn fail_by<T>(
     Err(Infeasible::new(reason, detail).blocked_by(by))
 }
 
+/// Whether failures go unexplained: the search's checks (search mode of [`StateCheck`]) read only whether
+/// a primitive runs and why not, never the sentence, and formatting the sentences of the pushes it refuses
+/// was about 6 % of its time on the suite.
+#[derive(Clone, Copy)]
+struct Quiet(bool);
+
+impl Quiet {
+    /// `detail()`, or nothing when quiet.
+    fn say(self, detail: impl FnOnce() -> String) -> String {
+        if self.0 { String::new() } else { detail() }
+    }
+}
+
 /// The failure of a push that no route allows: every route's reason, the straight one's first (its reason
 /// is the failure's), and everything that stood in the way on any of them.
 fn refused_on_every_route(
@@ -188,6 +201,7 @@ fn refused_on_every_route(
     to: Vec2,
     d: Vec2,
     errs: Vec<(usize, Infeasible)>,
+    quiet: Quiet,
 ) -> Infeasible {
     let name = |k: usize| match k {
         0 => "straight".to_string(),
@@ -211,6 +225,14 @@ fn refused_on_every_route(
     };
     let rest: Vec<(usize, Infeasible)> = errs.collect();
     if rest.is_empty() {
+        return first;
+    }
+    if quiet.0 {
+        for (_, e) in rest {
+            first.blockers.extend(e.blockers);
+        }
+        first.blockers.sort();
+        first.blockers.dedup();
         return first;
     }
     let mut detail = format!(
@@ -501,6 +523,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
 
     fn walk(&mut self, target: &Target) -> Result<Effect, Infeasible> {
         let m = self.model;
+        let quiet = Quiet(self.memo.is_some());
         let goal = m.resolve_target(target, None)?;
         let start = m.robot.position_m.xy();
         let speed = m.robot_spec.walk_speed_m_s.max(1e-3);
@@ -538,7 +561,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         if !self.grid.disc_in_area(goal) {
             return fail(
                 FailureReason::OutsideArea,
-                format!("the robot does not fit inside the area at {}", fmt_pt(goal)),
+                quiet.say(|| format!("the robot does not fit inside the area at {}", fmt_pt(goal))),
             );
         }
         if let Some(k) = self.occ().containing(goal) {
@@ -546,10 +569,12 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
             let id = by.as_ref().map_or("an object", ObjectId::as_str);
             let e = Infeasible::new(
                 FailureReason::Blocked,
-                format!(
-                    "{} is too close to {id} for the robot to stand there",
-                    fmt_pt(goal)
-                ),
+                quiet.say(|| {
+                    format!(
+                        "{} is too close to {id} for the robot to stand there",
+                        fmt_pt(goal)
+                    )
+                }),
             );
             return Err(match &by {
                 Some(by) => e.blocked_by(by),
@@ -559,11 +584,13 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         let Some((len, path)) = self.robot_walk(goal) else {
             return fail(
                 FailureReason::Unreachable,
-                format!(
-                    "no collision-free path from {} to {}",
-                    fmt_pt(start),
-                    fmt_pt(goal)
-                ),
+                quiet.say(|| {
+                    format!(
+                        "no collision-free path from {} to {}",
+                        fmt_pt(start),
+                        fmt_pt(goal)
+                    )
+                }),
             );
         };
         let mut robot = m.robot.clone();
@@ -603,6 +630,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         along: Option<&[Vec2]>,
     ) -> Result<Effect, Infeasible> {
         let m = self.model;
+        let quiet = Quiet(self.memo.is_some());
         let Some(bi) = m.index_of(object) else {
             return fail(
                 FailureReason::UnknownObject,
@@ -644,7 +672,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         if !convex_in_area(&corners(&final_rect), &m.area) {
             return fail(
                 FailureReason::OutsideArea,
-                format!("{object} would not fit inside the area at {}", fmt_pt(to)),
+                quiet.say(|| format!("{object} would not fit inside the area at {}", fmt_pt(to))),
             );
         }
         if let Some(o) = m
@@ -655,7 +683,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         {
             return fail_by(
                 FailureReason::Blocked,
-                format!("{object} would overlap {} at {}", o.1.id, fmt_pt(to)),
+                quiet.say(|| format!("{object} would overlap {} at {}", o.1.id, fmt_pt(to))),
                 &o.1.id,
             );
         }
@@ -706,7 +734,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
             }
         }
         let Some((route, k)) = best else {
-            return Err(refused_on_every_route(object, to, d, errs));
+            return Err(refused_on_every_route(object, to, d, errs, quiet));
         };
         let first_dir = routes
             .get(k)
@@ -781,6 +809,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
         moves: bool,
     ) -> Result<Route, Infeasible> {
         let m = self.model;
+        let quiet = Quiet(self.memo.is_some());
         let Some(b) = m.objects.get(bi) else {
             return fail(FailureReason::UnknownObject, "the pushed object vanished");
         };
@@ -811,7 +840,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
                 if !convex_in_area(&hull, &m.area) {
                     return fail(
                         FailureReason::OutsideArea,
-                        format!("{} would leave the area on its way {dir}", b.id),
+                        quiet.say(|| format!("{} would leave the area on its way {dir}", b.id)),
                     );
                 }
                 if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
@@ -819,7 +848,7 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
                 }) {
                     return fail_by(
                         FailureReason::Blocked,
-                        format!("{} would hit {} on its way {dir}", b.id, o.1.id),
+                        quiet.say(|| format!("{} would hit {} on its way {dir}", b.id, o.1.id)),
                         &o.1.id,
                     );
                 }
@@ -827,7 +856,9 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
             if !grid.disc_in_area(approach) {
                 return fail(
                     FailureReason::Unreachable,
-                    format!("no room inside the area behind {} to push it {dir}", b.id),
+                    quiet.say(|| {
+                        format!("no room inside the area behind {} to push it {dir}", b.id)
+                    }),
                 );
             }
             if let Some(o) = m.objects.iter().enumerate().find(|(k, o)| {
@@ -835,10 +866,12 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
             }) {
                 return fail_by(
                     FailureReason::Unreachable,
-                    format!(
-                        "no room behind {} to push it {dir}: {} is in the way",
-                        b.id, o.1.id
-                    ),
+                    quiet.say(|| {
+                        format!(
+                            "no room behind {} to push it {dir}: {} is in the way",
+                            b.id, o.1.id
+                        )
+                    }),
                     &o.1.id,
                 );
             }
@@ -848,20 +881,24 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
                 }) {
                     return fail_by(
                         FailureReason::Blocked,
-                        format!(
-                            "the robot would hit {} while pushing {} {dir}",
-                            o.1.id, b.id
-                        ),
+                        quiet.say(|| {
+                            format!(
+                                "the robot would hit {} while pushing {} {dir}",
+                                o.1.id, b.id
+                            )
+                        }),
                         &o.1.id,
                     );
                 }
                 if !grid.disc_sweep_in_area(approach, robot_end) {
                     return fail(
                         FailureReason::OutsideArea,
-                        format!(
-                            "the robot would leave the area while pushing {} {dir}",
-                            b.id
-                        ),
+                        quiet.say(|| {
+                            format!(
+                                "the robot would leave the area while pushing {} {dir}",
+                                b.id
+                            )
+                        }),
                     );
                 }
             }
@@ -890,10 +927,12 @@ impl<'m, 'g, 'c> StateCheck<'m, 'g, 'c> {
             let unreachable = || {
                 Infeasible::new(
                     FailureReason::Unreachable,
-                    format!(
-                        "the robot cannot reach the {side} side of {} to push it {dir}",
-                        b.id
-                    ),
+                    quiet.say(|| {
+                        format!(
+                            "the robot cannot reach the {side} side of {} to push it {dir}",
+                            b.id
+                        )
+                    }),
                 )
             };
             let walked = if k == 0 {
@@ -1233,6 +1272,36 @@ impl SceneModel {
         self.robot.standing_on.as_ref() == Some(goal)
     }
 
+    /// The pushable boxes on the robot's level whose push may open a walk to one of `targets` that the
+    /// robot cannot walk to now, in object order: those whose footprint, grown by the clearance radius and
+    /// one walk cell, holds both a cell the robot can walk to and a cell connected to a target (or the
+    /// target itself). Pushing a box frees only the cells its footprint blocked, so a walk that runs after
+    /// the push through cells that were not connected to a target must enter them through that footprint;
+    /// and the robot must reach the box to push it. Every other box's push leaves each target as
+    /// unreachable as it was. Empty on a top (a push is a ground skill).
+    pub fn boxes_between(&self, targets: &[Vec2]) -> Vec<ObjectId> {
+        if self.robot.standing_on.is_some() || targets.is_empty() {
+            return Vec::new();
+        }
+        let grid = self.area_grid();
+        let occ = Occupancy::new(&grid, self.inflated_obstacles(None));
+        let robot = occ.reachable_mask(&[self.robot.position_m.xy()]);
+        let beyond = occ.reachable_mask(targets);
+        let grow = self.robot_spec.clearance_radius_m() + self.walk_cell_m;
+        let level = self.robot.position_m.z;
+        self.objects
+            .iter()
+            .filter(|o| o.is_pushable() && (o.base_z_m - level).abs() <= 0.02)
+            .filter(|o| {
+                let around = o.footprint.inflate(grow);
+                occ.mask_meets(&robot, &around)
+                    && (occ.mask_meets(&beyond, &around)
+                        || targets.iter().any(|t| around.contains(*t)))
+            })
+            .map(|o| o.id.clone())
+            .collect()
+    }
+
     /// A collision-free walking path on the robot's current level, start first; `None` if there is none.
     /// On the ground it is a grid path (see [`SceneModel`]); on top of an object, a straight line within
     /// that object's top.
@@ -1408,5 +1477,49 @@ mod tests {
         assert!(!convex_overlaps_rect(&hull, &rect(-1.0, -1.0, 0.0, 0.5)));
         assert!(convex_overlaps_rect(&hull, &rect(1.5, 1.5, 2.0, 2.0)));
         assert!(convex_overlaps_rect(&hull, &rect(2.5, 1.0, 3.5, 1.6)));
+    }
+
+    /// A room split by a wall at x = 4–4.3 with one gap (y = 2.4–3.6) that box `plug` closes: of the boxes
+    /// only the plug stands between the robot (west) and a point east of the wall. A box on the robot's
+    /// side and one east of the wall (out of the robot's reach) are not; a point the robot can walk to
+    /// needs no box.
+    #[test]
+    fn only_the_box_in_the_gap_stands_between_the_robot_and_the_far_side() {
+        use arbornav_core::{RobotSpec, RobotState, Vec3};
+        let area = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(8.0, 0.0),
+            Vec2::new(8.0, 6.0),
+            Vec2::new(0.0, 6.0),
+        ];
+        let objects = vec![
+            ModelObject::new_wall("wall_s", rect(4.0, 0.0, 4.3, 2.4), 1.0),
+            ModelObject::new_wall("wall_n", rect(4.0, 3.6, 4.3, 6.0), 1.0),
+            ModelObject::new_box("plug", Vec2::new(4.15, 3.0), Vec3::new(0.6, 1.2, 0.2), true),
+            ModelObject::new_box("west", Vec2::new(2.0, 1.0), Vec3::new(0.6, 0.6, 0.2), true),
+            ModelObject::new_box("east", Vec2::new(6.0, 1.0), Vec3::new(0.6, 0.6, 0.2), true),
+        ];
+        let robot = RobotState {
+            position_m: Vec3::new(1.0, 3.0, 0.0),
+            yaw_rad: 0.0,
+            standing_on: None,
+        };
+        let m = SceneModel::new(
+            area,
+            rect(0.0, 0.0, 8.0, 6.0),
+            RobotSpec::default(),
+            robot,
+            objects,
+        );
+        let far = Vec2::new(6.5, 4.5);
+        assert!(m.walk_path(m.robot.position_m.xy(), far).is_none());
+        assert_eq!(m.boxes_between(&[far]), vec![ObjectId::new("plug")]);
+        // The far side is empty of targets here: nothing opens a walk to nothing.
+        assert!(m.boxes_between(&[]).is_empty());
+        // Pushed through the gap, the plug opens it: the far side is reachable.
+        let mut open = m.clone();
+        open.apply(&Primitive::push_to("plug", Target::point(5.5, 3.0)))
+            .expect("the plug can be pushed east out of the gap");
+        assert!(open.walk_path(open.robot.position_m.xy(), far).is_some());
     }
 }

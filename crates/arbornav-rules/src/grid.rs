@@ -496,8 +496,17 @@ impl<'g> Occupancy<'g> {
 
     /// Centres of every free cell connected to `start` (flood fill).
     pub(crate) fn reachable_centres(&self, start: Vec2) -> Vec<Vec2> {
+        let mut out = Vec::new();
+        self.flood(start, &mut vec![false; self.free.len()], |c| {
+            out.push(self.grid.centre_of(c));
+        });
+        out
+    }
+
+    /// Marks in `seen` (one flag per cell) every free cell connected to `start` and not marked yet, and
+    /// calls `visit` with each of them.
+    fn flood(&self, start: Vec2, seen: &mut [bool], mut visit: impl FnMut(usize)) {
         let ignore = self.start_ignore(start);
-        let mut seen = vec![false; self.free.len()];
         let mut stack: Vec<usize> = Vec::new();
         for (idx, _) in self.connections(start, &ignore) {
             if let Some(s) = seen.get_mut(idx)
@@ -508,9 +517,8 @@ impl<'g> Occupancy<'g> {
             }
         }
         let offs = self.grid.offsets();
-        let mut out = Vec::new();
         while let Some(c) = stack.pop() {
-            out.push(self.grid.centre_of(c));
+            visit(c);
             for (off, a, b) in offs {
                 let Some(m) = self.step(c, off, a, b) else {
                     continue;
@@ -523,7 +531,24 @@ impl<'g> Occupancy<'g> {
                 }
             }
         }
-        out
+    }
+
+    /// Which free cells connect to one of `starts` (one flag per cell, the grid's order).
+    pub(crate) fn reachable_mask(&self, starts: &[Vec2]) -> Vec<bool> {
+        let mut seen = vec![false; self.free.len()];
+        for s in starts {
+            self.flood(*s, &mut seen, |_| {});
+        }
+        seen
+    }
+
+    /// Whether any cell of `mask` (as [`Self::reachable_mask`] gives it) has its centre inside `r`.
+    pub(crate) fn mask_meets(&self, mask: &[bool], r: &Rect) -> bool {
+        let mut met = false;
+        for_cells_inside(self.grid, r, |idx| {
+            met |= mask.get(idx).copied().unwrap_or(false);
+        });
+        met
     }
 
     /// A lazily grown Dijkstra field from `start`.

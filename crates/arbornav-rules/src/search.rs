@@ -402,11 +402,15 @@ fn chains(
 }
 
 /// Which objects a climb can reach at all, in one model's objects (see [`ChainWalk::from`]): `first`, the
-/// climbable objects whose rise from `level` and whose top pass the climb rule wherever the robot stands;
-/// `near[k]`, the climbable objects within the robot's reach of the middle of object `k`'s top. With one
-/// box moved ([`Hypothesis`]), what concerns that box is not taken from here.
+/// climbable objects whose rise from `level` and whose top pass the climb rule wherever the robot stands,
+/// by the west edge of their footprint (`first_x`, the same order); `near[k]`, the climbable objects within
+/// the robot's reach of the middle of object `k`'s top. With one box moved ([`Hypothesis`]), what concerns
+/// that box is not taken from here.
 struct ClimbReach {
     first: Vec<usize>,
+    first_x: Vec<f64>,
+    /// The widest footprint of `first` along x, metres.
+    first_w: f64,
     near: Vec<Vec<usize>>,
 }
 
@@ -416,7 +420,7 @@ impl ClimbReach {
         let climbable: Vec<usize> = (0..m.objects.len())
             .filter(|&k| m.objects[k].is_climbable())
             .collect();
-        let first = climbable
+        let mut first: Vec<usize> = climbable
             .iter()
             .copied()
             .filter(|&k| {
@@ -433,6 +437,18 @@ impl ClimbReach {
                 .is_none()
             })
             .collect();
+        let west = |k: usize| {
+            m.objects
+                .get(k)
+                .map_or(f64::INFINITY, |o| o.footprint.min.x)
+        };
+        first.sort_by(|&a, &b| west(a).total_cmp(&west(b)).then(a.cmp(&b)));
+        let first_x: Vec<f64> = first.iter().map(|&k| west(k)).collect();
+        let first_w = first
+            .iter()
+            .filter_map(|&k| m.objects.get(k))
+            .map(|o| o.footprint.size().x)
+            .fold(0.0, f64::max);
         let near = m
             .objects
             .iter()
@@ -445,7 +461,22 @@ impl ClimbReach {
                     .collect()
             })
             .collect();
-        Self { first, near }
+        Self {
+            first,
+            first_x,
+            first_w,
+            near,
+        }
+    }
+
+    /// The objects of `first` whose footprint may be within `reach_m` of `here` (by their extent along x;
+    /// the climb rule judges the rest).
+    fn first_near(&self, here: Vec2, reach_m: f64) -> &[usize] {
+        let lo = here.x - reach_m - self.first_w - 1e-6;
+        let hi = here.x + reach_m + 1e-6;
+        let a = self.first_x.partition_point(|&x| x < lo);
+        let b = self.first_x.partition_point(|&x| x <= hi).max(a);
+        self.first.get(a..b).unwrap_or(&[])
     }
 }
 
@@ -514,11 +545,23 @@ impl ChainWalk<'_, '_, '_> {
         let moved = h.moved.map(|(k, _)| k);
         let near = self.near;
         let listed: Option<&[usize]> = match (near, on) {
-            (Some(r), None) => Some(&r.first),
+            (Some(r), None) => Some(r.first_near(here, spec.reach_m)),
             (Some(r), Some(k)) if Some(k) != moved => r.near.get(k).map(Vec::as_slice),
             _ => None,
         };
         match listed {
+            // From the ground: the moved box is judged where it stands now, whether or not its old place
+            // was near.
+            Some(list) if on.is_none() => {
+                for &k in list {
+                    if Some(k) != moved {
+                        self.try_climb(k, here, level, on, max);
+                    }
+                }
+                if let Some(b) = moved {
+                    self.try_climb(b, here, level, on, max);
+                }
+            }
             Some(list) => {
                 for &k in list {
                     self.try_climb(k, here, level, on, max);
@@ -1294,6 +1337,33 @@ mod tests {
             robot,
             objects,
         )
+    }
+
+    /// `ClimbReach::first_near` leaves out only objects out of reach: every object of `first` within the
+    /// robot's reach of a point is among those it returns, on random scenes and points (also outside the
+    /// area), and it returns fewer than all of them somewhere.
+    #[test]
+    fn the_first_climbs_near_a_point_hold_every_object_within_reach() {
+        let mut g = Lcg(11);
+        let mut pruned = 0usize;
+        for _ in 0..60 {
+            let m = random_scene(&mut g);
+            let reach = ClimbReach::new(&m, 0.0);
+            let r = m.robot_spec.reach_m;
+            for _ in 0..40 {
+                let here = Vec2::new(g.range(-1.0, 9.0), g.range(-1.0, 7.0));
+                let near = reach.first_near(here, r);
+                for &k in &reach.first {
+                    let d = m.objects[k].footprint.distance_to_point(here);
+                    assert!(
+                        d > r || near.contains(&k),
+                        "object {k} at {d:.3} m of {here:?} is within reach but was left out"
+                    );
+                }
+                pruned += reach.first.len() - near.len();
+            }
+        }
+        assert!(pruned > 0, "the index should leave out far objects");
     }
 
     #[test]
