@@ -92,6 +92,17 @@ const DEEP_SEARCH_BUDGET: SearchBudget = SearchBudget {
     time_limit: None,
 };
 
+/// The budget of the search that asks whether a stair is there if the robot climbed a little higher
+/// ([`OfflineModel::hopeful_boxes`]): it only chooses which boxes to look at from closer (a primitive at
+/// most), and it runs after every plain search that found nothing. On one run of the suite's labelled
+/// scenes (full method, perfect controller) the 19 of its 117 searches that found a stair took at most
+/// 90 000 evaluations, and the 98 that found nothing took 7.2 s, a third of the run's search time, most
+/// of them on the full budget.
+const HOPEFUL_SEARCH_BUDGET: SearchBudget = SearchBudget {
+    max_evaluations: Some(150_000),
+    time_limit: None,
+};
+
 /// Search results by the JSON of (belief, goal, limits, budget).
 type SearchCache = BTreeMap<String, Searched>;
 
@@ -459,7 +470,8 @@ impl OfflineModel {
         let mut hope = Self::planning(belief.clone());
         hope.robot_spec.max_climb_m += HOPEFUL_CLIMB_M;
         let Some(plan) = self
-            .search(&hope, goal, max_steps)
+            .search_with(&hope, goal, &self.limits(max_steps), &HOPEFUL_SEARCH_BUDGET)
+            .plans
             .into_iter()
             .find(|p| allowed(p))
         else {
