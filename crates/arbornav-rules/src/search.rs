@@ -9,7 +9,9 @@ use crate::feasibility::{StateCheck, WalkMemo, climb_rule};
 use crate::{CLIMB_DURATION_S, SceneModel};
 use arbornav_core::{ObjectId, ObjectKind, Primitive, Rect, Side, TARGET_GRID_M, Target, Vec2};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::collections::HashMap;
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// How far and how long [`shortest_plans`] may search.
@@ -816,8 +818,9 @@ struct Search<'a> {
     limits: &'a SearchLimits,
     grid: std::rc::Rc<crate::grid::AreaGrid>,
     memo: WalkMemo,
-    /// Every push from a state, by state key.
-    expansions: HashMap<Vec<i64>, Vec<Child>>,
+    /// Every push from a state, by state key (shared: a child's model is cloned only when it becomes a
+    /// node of this bound's run).
+    expansions: HashMap<Vec<i64>, Rc<Vec<Child>>>,
     expanded: usize,
     /// `expanded` may not exceed this.
     budget: usize,
@@ -869,25 +872,39 @@ impl Search<'_> {
                 let r_child = bound - depth - 1;
                 let key = state_key(&node.model);
                 let children = if let Some(all) = self.expansions.get(&key) {
-                    Some(all.clone())
+                    Some(Rc::clone(all))
                 } else if r_child > self.min_finish {
-                    let all = push_children(&mut ev, meter, &node.model, self.goal, None);
+                    let all =
+                        push_children(&mut ev, meter, &node.model, self.goal, None).map(Rc::new);
                     if let Some(all) = &all {
-                        self.expansions.insert(key, all.clone());
+                        self.expansions.insert(key, Rc::clone(all));
                     }
                     all
                 } else {
                     push_children(&mut ev, meter, &node.model, self.goal, Some(r_child))
+                        .map(Rc::new)
                 };
                 let Some(children) = children else {
                     within_budget = false;
                     break 'layers;
                 };
                 let (cost_s, parent_depth) = (node.cost_s, node.depth);
+                // Children this run alone holds (the last layer's) are moved into nodes; those the memo
+                // shares are cloned only when they become or replace a node.
+                let shared;
+                let children: Box<dyn Iterator<Item = Cow<'_, Child>>> =
+                    match Rc::try_unwrap(children) {
+                        Ok(own) => Box::new(own.into_iter().map(Cow::Owned)),
+                        Err(all) => {
+                            shared = all;
+                            Box::new(shared.iter().map(Cow::Borrowed))
+                        }
+                    };
                 for c in children {
                     let child_cost = cost_s + c.duration_s;
                     match seen.get(&c.key).copied() {
                         None => {
+                            let c = c.into_owned();
                             seen.insert(c.key, nodes.len());
                             nodes.push(Node {
                                 model: c.model,
@@ -904,6 +921,7 @@ impl Search<'_> {
                                 && n.depth == parent_depth + 1
                                 && child_cost < n.cost_s - 1e-9
                             {
+                                let c = c.into_owned();
                                 n.model = c.model;
                                 n.parent = Some(idx);
                                 n.step = Some(c.step);
