@@ -1291,7 +1291,7 @@ impl SceneModel {
         let level = self.robot.position_m.z;
         self.objects
             .iter()
-            .filter(|o| o.is_pushable() && (o.base_z_m - level).abs() <= 0.02)
+            .filter(|o| o.is_pushable() && (o.base_z_m - level).abs() <= LEVEL_TOL_M)
             .filter(|o| {
                 let around = o.footprint.inflate(grow);
                 occ.mask_meets(&robot, &around)
@@ -1481,8 +1481,8 @@ mod tests {
 
     /// A room split by a wall at x = 4–4.3 with one gap (y = 2.4–3.6) that box `plug` closes: of the boxes
     /// only the plug stands between the robot (west) and a point east of the wall. A box on the robot's
-    /// side and one east of the wall (out of the robot's reach) are not; a point the robot can walk to
-    /// needs no box.
+    /// side and one east of the wall (out of the robot's reach) are not, no target needs no box, and the
+    /// plug pushed through the gap opens the far side.
     #[test]
     fn only_the_box_in_the_gap_stands_between_the_robot_and_the_far_side() {
         use arbornav_core::{RobotSpec, RobotState, Vec3};
