@@ -258,7 +258,7 @@ impl OfflineModel {
                 self.propose(&serde_json::from_str(facts).map_err(bad)?, &mut rng, rule)
             }
             LlmRole::Evaluator => evaluate(&serde_json::from_str(facts).map_err(bad)?, costs),
-            LlmRole::Advisor => self.advise(&serde_json::from_str(facts).map_err(bad)?, rule),
+            LlmRole::Advisor => self.advise(&serde_json::from_str(facts).map_err(bad)?),
             LlmRole::Arborist => {
                 self.edit(&serde_json::from_str(facts).map_err(bad)?, &mut rng, rule)
             }
@@ -565,23 +565,18 @@ impl OfflineModel {
         if again.is_empty() { found } else { again }
     }
 
-    /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
-    fn plans(
+    /// Plans from the belief's current state that reach the goal, best first (none: the search found none
+    /// within its budget): the searches of [`Self::plans`] without its exploring fallbacks.
+    fn reaching_plans(
         &self,
         belief: &SceneModel,
         scene: &SceneFacts,
         max_steps: u32,
         failed: &[FailedFact],
-        rule: CellRule,
         bans: Bans,
     ) -> Vec<Plan> {
         let goal = &scene.goal;
-        let allowed = |p: &Plan| {
-            !p.is_empty()
-                && p.primitives
-                    .first()
-                    .is_some_and(|f| !is_banned_by(f, failed, bans))
-        };
+        let allowed = |p: &Plan| allowed_first(p, failed, bans);
         // With a margin on the reach; on the belief itself too when that finds nothing and the robot stands
         // on a box already (a little farther from the next top than the margin allows, it must still climb
         // on; from the ground, a second search would double the cost of every exploring step).
@@ -631,6 +626,25 @@ impl OfflineModel {
                 }
             }
         }
+        Vec::new()
+    }
+
+    /// Plans from the belief's current state, best first; exploration plans if none reaches the goal.
+    fn plans(
+        &self,
+        belief: &SceneModel,
+        scene: &SceneFacts,
+        max_steps: u32,
+        failed: &[FailedFact],
+        rule: CellRule,
+        bans: Bans,
+    ) -> Vec<Plan> {
+        let found = self.reaching_plans(belief, scene, max_steps, failed, bans);
+        if !found.is_empty() {
+            return found;
+        }
+        let goal = &scene.goal;
+        let allowed = |p: &Plan| allowed_first(p, failed, bans);
         // Boxes whose estimates are uncertain, nearest first: looking at them from closer may reveal a stair.
         let here = belief.robot.position_m.xy();
         let mut uncertain: Vec<(f64, ObjectId)> = scene
@@ -714,7 +728,7 @@ impl OfflineModel {
             .collect()
     }
 
-    fn advise(&self, f: &AdvisorFacts, rule: CellRule) -> Value {
+    fn advise(&self, f: &AdvisorFacts) -> Value {
         let answer = |cognition: &str, replan: bool, suggestion: String| json!({"cognition": cognition, "replan": replan, "suggestion": suggestion});
         if let Some(why) = f.last.failed {
             let suggestion = match (&f.last.primitive, why) {
@@ -733,34 +747,44 @@ impl OfflineModel {
         let (plan_works, plan_reaches) = run_plan(&belief, &f.plan, &f.scene.goal);
         if !f.new_objects.is_empty() {
             let names = join_ids(&f.new_objects);
-            let best = self
-                .plans(&belief, &f.scene, f.steps_left, &[], rule, Bans::All)
-                .into_iter()
-                .next();
+            // A plan that no longer works is replanned whatever the new objects offer.
+            if !plan_works {
+                return answer(
+                    "new_object",
+                    true,
+                    format!("{names} is new and the rest of the plan no longer works: replan"),
+                );
+            }
+            // Worth a replan: a plan that reaches the goal with a new object, shorter than the rest of the
+            // plan where that reaches the goal too. Only such plans are searched for (up to one primitive
+            // shorter than the plan); exploring is the proposer's business.
+            let most = if plan_reaches {
+                f.plan.len().saturating_sub(1)
+            } else {
+                f.steps_left as usize
+            };
+            let most = u32::try_from(most).unwrap_or(u32::MAX).min(f.steps_left);
             let uses_new = |p: &Plan| {
                 p.primitives
                     .iter()
                     .any(|s| s.objects().iter().any(|o| f.new_objects.contains(o)))
             };
+            let best = if most == 0 {
+                None
+            } else {
+                self.reaching_plans(&belief, &f.scene, most, &[], Bans::All)
+                    .into_iter()
+                    .next()
+            };
             return match best {
-                Some(b)
-                    if uses_new(&b)
-                        && (b.len() < f.plan.len() || !(plan_works && plan_reaches)) =>
-                {
-                    answer(
-                        "new_object",
-                        true,
-                        format!(
-                            "{names} is new: a plan using it takes {} steps instead of {}; add it",
-                            b.len(),
-                            f.plan.len()
-                        ),
-                    )
-                }
-                _ if !plan_works => answer(
+                Some(b) if uses_new(&b) => answer(
                     "new_object",
                     true,
-                    format!("{names} is new and the rest of the plan no longer works: replan"),
+                    format!(
+                        "{names} is new: a plan using it takes {} steps instead of {}; add it",
+                        b.len(),
+                        f.plan.len()
+                    ),
                 ),
                 _ => answer(
                     "new_object",
@@ -860,6 +884,14 @@ impl OfflineModel {
             .collect();
         json!({"prune": prune, "add": add})
     }
+}
+
+/// Whether a plan may be offered: it has a first step, and that step is not banned under `bans`.
+fn allowed_first(p: &Plan, failed: &[FailedFact], bans: Bans) -> bool {
+    !p.is_empty()
+        && p.primitives
+            .first()
+            .is_some_and(|f| !is_banned_by(f, failed, bans))
 }
 
 /// Whether pushes of `id` are banned from here (see [`is_banned`]).
@@ -1798,6 +1830,103 @@ mod tests {
         assert!(hopeful(&scene(0.23), 0.03, &uncertain).is_empty());
         // 15 cm over: no stair even as if the robot climbed higher.
         assert!(hopeful(&scene(0.12), 0.2, &uncertain).is_empty());
+    }
+
+    /// The advisor on a new object: a replan when a plan with it is shorter than the rest of the plan, none
+    /// when it is only as short, and a replan without asking when the rest of the plan no longer works.
+    #[test]
+    fn a_new_object_is_worth_a_replan_only_when_it_shortens_a_plan_that_works() {
+        let object = |id: &str, kind, size_m: [f64; 3], at_m: [f64; 2]| ObjectFacts {
+            id: ObjectId::from(id),
+            kind,
+            colour: String::new(),
+            size_m,
+            at_m,
+            z_m: 0.0,
+            movable: None,
+            sigma_m: 0.0,
+            sigma_xy_m: 0.0,
+            derived: None,
+        };
+        use arbornav_core::ObjectKind::{Box as Crate, Platform};
+        let scene = SceneFacts {
+            goal: ObjectId::from("platform"),
+            area_m: vec![[0.0, 0.0], [10.0, 0.0], [10.0, 8.0], [0.0, 8.0]],
+            robot: crate::facts::RobotFacts {
+                at_m: [1.0, 4.0, 0.0],
+                on: None,
+                size_m: [0.7, 0.31, 0.4],
+                max_climb_m: 0.25,
+                reach_m: 0.6,
+                walk_m_s: 0.8,
+                push_m_s: 0.3,
+                heading_deg: None,
+                sensing_range_m: None,
+                fov_deg: None,
+                passes_gap_m: None,
+                climbable_now: Vec::new(),
+            },
+            objects: vec![
+                object("blue_box", Crate, [0.6, 0.6, 0.2], [8.0, 5.15]),
+                object("platform", Platform, [1.6, 1.6, 0.4], [8.0, 4.0]),
+                object("red_box", Crate, [0.6, 0.6, 0.2], [3.0, 4.0]),
+            ],
+            goal_top_m: Some(0.4),
+            goal_seen: true,
+            gaps: Vec::new(),
+            unseen_m: Vec::new(),
+            looks: Vec::new(),
+        };
+        let (red, blue, platform) = (
+            ObjectId::from("red_box"),
+            ObjectId::from("blue_box"),
+            ObjectId::from("platform"),
+        );
+        let advise = |plan: Vec<Primitive>| {
+            let facts = AdvisorFacts {
+                scene: scene.clone(),
+                last: crate::facts::LastStep {
+                    primitive: Primitive::walk_to(Target::point(1.0, 4.0)),
+                    failed: None,
+                    detail: String::new(),
+                },
+                new_objects: vec![blue.clone()],
+                revised: Vec::new(),
+                plan,
+                steps_left: 10,
+                alternatives: Vec::new(),
+            };
+            let a = OfflineModel::new().advise(&facts);
+            (
+                a["replan"].as_bool(),
+                a["cognition"].as_str().map(str::to_owned),
+            )
+        };
+        let climbs = |first: &ObjectId| {
+            vec![
+                Primitive::climb_onto(first.clone()),
+                Primitive::climb_onto(platform.clone()),
+            ]
+        };
+        // The red stair after a step west: push the red box beside the platform, climb (4 primitives). The
+        // blue box stands beside the platform already: 3 primitives, shorter.
+        let mut red_stair = vec![
+            Primitive::walk_to(Target::point(2.0, 4.0)),
+            Primitive::push_to(red.clone(), Target::beside(platform.clone(), Side::West)),
+        ];
+        red_stair.extend(climbs(&red));
+        let new_object = Some("new_object".to_owned());
+        assert_eq!(advise(red_stair.clone()), (Some(true), new_object.clone()));
+        // The red stair without the step: as short as the blue one, no replan.
+        assert_eq!(
+            advise(red_stair[1..].to_vec()),
+            (Some(false), new_object.clone())
+        );
+        // A plan that no longer works (the platform is too high to climb from the ground): replan.
+        assert_eq!(
+            advise(vec![Primitive::climb_onto(platform.clone())]),
+            (Some(true), new_object)
+        );
     }
 
     /// A field of a hundred boxes: the plain search stops on its evaluation budget (unbounded, its 600
